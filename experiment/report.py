@@ -13,9 +13,11 @@
   path over the drawing phases; ``mobile_tracking_error_max_m`` over the whole task;
 * ``emulated_s`` (the robot's clock at the end, start-up included), ``wall_s``,
   ``realtime_factor`` (emulated / wall), ``cpu_s``, ``cpu_realtime_factor``;
-* ``link``; ``boards`` {node: {``instructions`` (None: the emulator has no instruction counter;
-  ``states`` is exact), ``states``, ``idle_skipped_states``, ``servo_isr_worst_states`` (0x2010
-  read by SDO at the end)}}; ``frames`` {link: {``tx``, ``rx``[, ``segment``]}};
+* ``link``; ``boards`` {node: {``instructions`` (executed by the chip since power-on, those of
+  skipped idle-loop iterations included), ``states``, ``idle_skipped_instructions``,
+  ``idle_skipped_states`` (the part of each the emulator skipped exactly),
+  ``servo_isr_worst_states`` (0x2010 read by SDO at the end)}}; ``frames`` {link: {``tx``,
+  ``rx``[, ``segment``]}};
 * ``status``, ``faults``, ``stop_errors``, ``stopped_safely``, ``emcy``; the options; the
   loop's counters; ``error_vs_cn`` (the paper's observation: the task robot's error against
   the C.N., at the cooperation points and over every drawing period in C.N. bins).

@@ -335,9 +335,10 @@ def run_experiment(opts: RunOptions, setup: Setup | None = None) -> RunOutcome:
     for node, board in robot.boards.items():
         cpu_ = board.chip.cpu
         boards[str(node)] = {
-            "instructions": None,
+            "instructions": int(cpu_.instructions),
             "states": int(board.chip.states),
-            "idle_skipped_states": int(getattr(cpu_, "skipped_states", 0)),
+            "idle_skipped_instructions": int(cpu_.skipped_instructions),
+            "idle_skipped_states": int(cpu_.skipped_states),
             "servo_isr_worst_states": result.servo_isr_worst_states.get(node),
         }
     summary = build_summary(opts, setup.cfg, setup.plan, setup.timeline, motion, ctl, result,

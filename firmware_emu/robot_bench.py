@@ -30,6 +30,8 @@ class RobotBenchResult:
     cpu_s: float  # this process's CPU time (what a loaded machine does not inflate)
     cycles: int
     tpdos: int
+    #: per node, over the cycles: (instructions the chip executed, of which in skipped
+    #: idle-loop iterations)
     instructions: dict
     skipped_fraction: float
     final: tuple
@@ -102,6 +104,8 @@ def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: fl
             _sdo_write(bus, clock, node, 0x6040, 0, cw, 2)
     seg = robot.segment if link == "can" else None
     seg0 = (seg.frames, seg.bits, seg.busy_ps) if seg is not None else (0, 0, 0)
+    i0 = {n: b.chip.cpu.instructions for n, b in robot.boards.items()}
+    k0 = {n: b.chip.cpu.skipped_instructions for n, b in robot.boards.items()}
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     t0 = clock.now()
@@ -134,7 +138,8 @@ def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: fl
     emulated = clock.now() - t0
     final = tuple((b.chip.states, b.encoder.count(robot.scheduler.now))
                   for b in robot.boards.values())
-    instr = {n: b.chip.states for n, b in robot.boards.items()}
+    instr = {n: (b.chip.cpu.instructions - i0[n], b.chip.cpu.skipped_instructions - k0[n])
+             for n, b in robot.boards.items()}
     skipped = sum(b.chip.cpu.skipped_states for b in robot.boards.values()) / max(
         1, sum(b.chip.states for b in robot.boards.values()))
     digest = state_digest(robot, received)

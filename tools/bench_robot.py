@@ -32,6 +32,14 @@ def main(argv: list[str] | None = None) -> int:
     for r in runs:
         print(f"{'on' if r.skip else 'off':9} {r.realtime_factor:19.2f} "
               f"{r.cpu_realtime_factor:18.2f} {r.skipped_fraction:8.1%}")
+    r = runs[0]
+    ran = sum(i - k for i, k in r.instructions.values())
+    per_s = 1e3 * r.emulated_s
+    print("instructions per emulated second, per board (of which the emulator ran, the rest "
+          "skipped exactly): " + ", ".join(f"node {n} {i / per_s:.0f} k ({(i - k) / per_s:.0f} k)"
+                                           for n, (i, k) in r.instructions.items()))
+    print(f"instructions the emulator ran: {ran / r.cpu_s / 1e6:.2f} M per CPU second "
+          "(peripherals, plant and host included)")
     print(f"final state digest: {runs[0].digest[:16]}")
     if len(runs) == 2:
         same = runs[0].digest == runs[1].digest

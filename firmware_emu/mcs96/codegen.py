@@ -28,7 +28,7 @@ from .opcodes import DIRECT, IMMEDIATE, INDEXED, INDIRECT
 
 #: Mutable CPU state held in closure cells shared by every generated function.
 CELLS = ("pc", "states", "stop", "Z", "N", "C", "V", "VT", "ST", "I", "IM", "IP", "irq", "noirq",
-         "slice", "nirq")
+         "slice", "nirq", "icount")
 
 _SIZES = {"B": 1, "W": 2, "L": 4, "aB": 1, "aW": 2}
 _BITS = {1: 8, 2: 16, 4: 32}
@@ -346,16 +346,28 @@ class _Gen:
     # --- assembling the function ----------------------------------------------------------
     def source(self) -> str:
         args = ", ".join([f"p{i}" for i in range(len(self.params))] + ["NS"])
-        out = [f"def mk({args}):", "    def f():"]
-        if self.nonlocal_:
-            out.append("        nonlocal " + ", ".join(sorted(self.nonlocal_)))
+        out = [f"def mk({args}):", "    def f():",
+               "        nonlocal " + ", ".join(sorted(self.nonlocal_ | {"icount"}))]
         if self.dynamic_states:
             out.append("        n = NS")
-        out.extend("        " + line for line in self.lines)
+        out.extend("        " + line for line in _counted(self.lines, 1))
         if not self.returns:
+            out.append("        icount += 1")
             out.append("        return " + ("n" if self.dynamic_states else "NS"))
         out.append("    return f")
         return "\n".join(out)
+
+
+def _counted(lines: list[str], done: int) -> list[str]:
+    """``lines`` with ``icount += done`` before each ``return``: a closure returning there has
+    executed ``done`` instructions (the instruction counter is only touched on the way out)."""
+    out = []
+    for line in lines:
+        body = line.lstrip()
+        if body.startswith("return "):
+            out.append(line[:len(line) - len(body)] + f"icount += {done}")
+        out.append(line)
+    return out
 
 
 #: Semantic keys that end a block: they set ``pc`` to something other than the next
@@ -385,7 +397,7 @@ def generate_block(instrs: list[Instr], bus, loop_ids: list[int | None]
     instruction k as an idle-loop latch (its taken path may skip iterations).
     """
     params: list[int] = []
-    nonlocal_: set[str] = {"states"}
+    nonlocal_: set[str] = {"states", "icount"}
     ns_values: list[int] = []
     pieces = []  # per instruction: (lines, dynamic states, pure)
     for k, ins in enumerate(instrs):
@@ -394,7 +406,7 @@ def generate_block(instrs: list[Instr], bus, loop_ids: list[int | None]
         ns_values.append(g.static_states)
         nonlocal_ |= g.nonlocal_
         assert k == len(instrs) - 1 or not g.returns, ins
-        lines = [_NS.sub(f"NS{k}", line) for line in g.lines]
+        lines = _counted([_NS.sub(f"NS{k}", line) for line in g.lines], k + 1)
         pure = not g.dynamic_states and loop_ids[k] is None and all(map(_pure_line, lines))
         pieces.append((lines, g.dynamic_states, pure))
     body: list[str] = []
@@ -413,13 +425,14 @@ def generate_block(instrs: list[Instr], bus, loop_ids: list[int | None]
             body.append(f"n = NS{k}")
         body.extend(lines)
         body.append(f"states += {'n' if dynamic else f'NS{k}'}")
-        body.append("if states >= stop or irq: return 0")
+        body.append(f"if states >= stop or irq: icount += {k + 1}; return 0")
         k += 1
     lines, dynamic, _ = pieces[last]
     if dynamic:
         body.append(f"n = NS{last}")
     body.extend(lines)
     if not lines or not lines[-1].startswith("return "):
+        body.append(f"icount += {last + 1}")
         body.append("return " + ("n" if dynamic else f"NS{last}"))
     names = [f"p{i}" for i in range(len(params))] + [f"NS{k}" for k in range(len(instrs))]
     out = [f"def mk({', '.join(names)}):", "    def f():",
@@ -465,12 +478,12 @@ def _pure_run(body: list[str], pieces, ns_values: list[int], params: list[int], 
         acc += ns_values[i]
     params.append(total)
     body.append(f"    states += p{len(params) - 1}")
-    body.append("    if states >= stop or irq: return 0")
+    body.append(f"    if states >= stop or irq: icount += {j}; return 0")
     body.append("else:")
     for i in range(k, j):
         body.extend("    " + line for line in pieces[i][0])
         body.append(f"    states += NS{i}")
-        body.append("    if states >= stop or irq: return 0")
+        body.append(f"    if states >= stop or irq: icount += {i + 1}; return 0")
 
 
 def generate(ins: Instr, bus, loop_id: int | None = None) -> tuple[str, list[int]]:

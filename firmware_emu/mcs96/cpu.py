@@ -183,6 +183,7 @@ def step1():
     # entries.  The snapshot holds the flags one by one (the PSW they make up, unpacked).
     "skip_idle": """
 def skip_idle(loop_id, end):
+    nonlocal icount
     rec = LOOPS[loop_id]
     snap = (R[24:], Z, N, V, VT, C, I, ST, IM, IP, nirq if rec[3] else slice)
     if rec[0] == snap:
@@ -191,6 +192,8 @@ def skip_idle(loop_id, end):
         if k > 0:
             rec[1] = end + k * period
             SKIPPED[0] += k * period
+            icount += k * rec[4]
+            SKIPPED[1] += k * rec[4]
             return k * period
     rec[0] = snap
     rec[1] = end
@@ -279,7 +282,8 @@ class Cpu:
             "SKIP": True,
         }
         # Per idle loop: [last snapshot, state count at its end, (head, end, latch pc),
-        # reads registers only (its fixed point outlives a run slice)].
+        # reads registers only (its fixed point outlives a run slice), instructions in one
+        # iteration].
         self._loops: list[list] = []
         self._latches: dict[int, int] = {}  # latch pc -> its record in _loops
         #: Compiled blocks of more than one instruction: first address -> last byte.
@@ -289,7 +293,7 @@ class Cpu:
         #: Whether straight runs of ROM code compile into one closure (results are identical
         #: either way; off, every instruction has its own).
         self.blocks = True
-        self._skipped = [0]  # states skipped in idle loops so far (skipped_states)
+        self._skipped = [0, 0]  # states, instructions skipped in idle loops so far
         self._env = env
         env["LOOPS"] = self._loops
         env["SKIPPED"] = self._skipped
@@ -396,9 +400,22 @@ class Cpu:
             self._env["wr16"](addr, value)
 
     @property
+    def instructions(self) -> int:
+        """Instructions executed so far, those of skipped idle-loop iterations included (the
+        real chip executes them); interrupt entries are not instructions.  A statistic: like
+        ``states`` it runs on across resets."""
+        return self._cells["icount"].cell_contents
+
+    @property
     def skipped_states(self) -> int:
         """States skipped in idle loops so far (a statistic; the emulated state is unaffected)."""
         return self._skipped[0]
+
+    @property
+    def skipped_instructions(self) -> int:
+        """Instructions of skipped idle-loop iterations so far (counted in ``instructions``;
+        ``instructions - skipped_instructions`` is what the emulator actually ran)."""
+        return self._skipped[1]
 
     @property
     def skip_idle_loops(self) -> bool:
@@ -517,7 +534,8 @@ class Cpu:
         if idle.is_latch_candidate(ins) and idle.qualifies(ins, self.decode_at, self.is_stable):
             loop_id = len(self._loops)
             self._loops.append([None, 0, (ins.values[-1], ins.next_pc, ins.pc),
-                                idle.register_only(ins, self.decode_at)])
+                                idle.register_only(ins, self.decode_at),
+                                idle.iteration_length(ins, self.decode_at)])
             self._latches[ins.pc] = loop_id
         return loop_id
 

@@ -75,6 +75,17 @@ def qualifies(latch: Instr, decode_at: Callable[[int], Instr],
     return False
 
 
+def iteration_length(latch: Instr, decode_at: Callable[[int], Instr]) -> int:
+    """Instructions in one iteration of the (qualifying) loop ending at ``latch``: from its
+    head, falling through, to the latch inclusive."""
+    pc = latch.values[-1]
+    for n in range(1, MAX_BODY + 1):
+        if pc == latch.pc:
+            return n
+        pc = decode_at(pc).next_pc
+    raise AssertionError(f"loop ending at {latch.pc:04X}H is longer than {MAX_BODY}")
+
+
 def register_only(latch: Instr, decode_at: Callable[[int], Instr]) -> bool:
     """Whether the (qualifying) loop ending at ``latch`` reads nothing but immediates and
     register RAM (18H-0FFH, and ZERO_REG): then only an interrupt or a write of a register

@@ -71,6 +71,10 @@ def test_a_short_run_writes_the_folder_with_every_summary_key(two_runs):
         assert isinstance(b["servo_isr_worst_states"], int)
         assert 0 < b["servo_isr_worst_states"] <= 574   # the proven worst case
         assert isinstance(b["states"], int) and b["states"] > 0
+        # MCS-96 instructions take 4 to 40-odd states; most of the time the main loop waits
+        assert b["states"] // 45 < b["instructions"] < b["states"] // 4
+        assert 0 < b["idle_skipped_instructions"] < b["instructions"]
+        assert 0 < b["idle_skipped_states"] < b["states"]
     assert s["frames"]["isa"]["tx"] > 30 * 10 and s["frames"]["isa"]["rx"] > 30 * 7
     assert s["periods"] == 31 and s["late_periods"] == 0
     rows = (out / "timeseries.csv").read_text().splitlines()
