@@ -111,6 +111,10 @@ class IsaPortSpace:
                 raise IsaError(f"ISA port space: {key} = {value!r} must be an integer "
                                f"from {lo} to {hi}")
         self.clock = clock
+        # A port access brings the world up to its instant; boards it does not touch may stay
+        # deferred (a scheduler that can defer says so with run_until_unsettled; the devices
+        # an access touches settle what they touch).
+        self._run_until = getattr(clock, "run_until_unsettled", clock.run_until)
         self.bclk_hz = bclk_hz
         self.io_cycle_bclk = io_cycle_bclk
         #: One 8-bit I/O cycle (ps) for a device registered without its own cycle length.
@@ -206,7 +210,7 @@ class IsaPortSpace:
         if now > t:
             t = now
         t += self._cycles[port]
-        clock.run_until(t)
+        self._run_until(t)
         self._t = t
         self.reads += 1
         return read(port, t)
@@ -226,7 +230,7 @@ class IsaPortSpace:
         if now > t:
             t = now
         t += self._cycles[port]
-        clock.run_until(t)
+        self._run_until(t)
         self._t = t
         self.writes += 1
         write(port, value, t)
@@ -244,7 +248,7 @@ class IsaPortSpace:
             raise PortError(f"OUTSB to port {_port_name(port)}: data {data!r} is not bytes "
                             f"({exc})") from None
         cycle = self._cycles[port]
-        run_until = self.clock.run_until
+        run_until = self._run_until
         t = self.now_ps()
         for value in data:
             t += cycle
@@ -260,7 +264,7 @@ class IsaPortSpace:
                             "int >= 0")
         out = bytearray(count)
         cycle = self._cycles[port]
-        run_until = self.clock.run_until
+        run_until = self._run_until
         t = self.now_ps()
         for i in range(count):
             t += cycle

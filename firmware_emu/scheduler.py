@@ -79,13 +79,17 @@ class Event:
     or move the event.  ``time_ps`` is the time it is (or was last) scheduled for."""
 
     __slots__ = ("_sched", "time_ps", "_seq", "callback", "args", "_name", "_pending",
-                 "_cancelled")
+                 "_cancelled", "owner")
 
-    def __init__(self, sched: Scheduler, callback: Callable, args: tuple, name: str):
+    def __init__(self, sched: Scheduler, callback: Callable, args: tuple, name: str,
+                 owner=None):
         self._sched = sched
         self.callback = callback
         self.args = args
         self._name = name
+        #: The processor whose own world the callback touches and nothing else (a chip's
+        #: peripheral event), or ``None``: it may touch anything (see :meth:`Scheduler.at`).
+        self.owner = owner
         self.time_ps = 0
         self._seq = -1
         self._pending = False
@@ -159,7 +163,7 @@ class Scheduler:
     """The global event queue.  ``now`` is the current global time in picoseconds."""
 
     __slots__ = ("_now", "_heap", "_seq", "_stale", "_stop", "_running", "_processors",
-                 "_advancers", "_max_slice")
+                 "_advancers", "_settlers", "_max_slice")
 
     def __init__(self, start_ps: int = 0):
         self._now = _check_time(start_ps, "start_ps")
@@ -171,6 +175,7 @@ class Scheduler:
         self._running = False
         self._processors: list = []
         self._advancers: list = []  # their bound advance_to methods
+        self._settlers: list = []  # the bound settle methods of those that have one
 
     # -- time -----------------------------------------------------------------------------
 
@@ -185,9 +190,13 @@ class Scheduler:
 
     # -- scheduling -----------------------------------------------------------------------
 
-    def at(self, time_ps: int, callback: Callable, *args, name: str = "") -> Event:
-        """Schedule ``callback(*args)`` at absolute ``time_ps`` (>= ``now``)."""
-        ev = Event(self, callback, args, name)
+    def at(self, time_ps: int, callback: Callable, *args, name: str = "", owner=None) -> Event:
+        """Schedule ``callback(*args)`` at absolute ``time_ps`` (>= ``now``).
+
+        ``owner``: a registered processor if the callback touches that processor's own world
+        only (its chip's peripherals); before it runs, only that processor is settled (see
+        :meth:`add_processor`).  Without an owner every processor is settled first."""
+        ev = Event(self, callback, args, name, owner)
         self._push(ev, time_ps)
         return ev
 
@@ -256,9 +265,26 @@ class Scheduler:
         cancel or move the event it was being advanced to: the scheduler then advances it
         further, to the next event or the limit.  A processor that schedules an event earlier
         than the time it was advanced to is fine: the earliest event always runs next.
+
+        A processor may also *defer* an advance: when nothing it does until ``t`` can be seen
+        by anyone or depend on anything but itself (a CPU parked in a proven idle loop), it may
+        return at once, remember ``t`` and run there only when ``settle()`` is called (its
+        results are the same either way: a run in one slice equals the run in many).  The
+        scheduler settles the owner of an event before the event runs (every processor for an
+        event without an owner) and every processor at the end of :meth:`run_until` (unless
+        told not to: :meth:`run_until_unsettled`); whatever else touches a processor from
+        outside settles it first.
         """
         self._processors.append(processor)
         self._advancers.append(processor.advance_to)
+        settle = getattr(processor, "settle", None)
+        if settle is not None:
+            self._settlers.append(settle)
+
+    def settle(self) -> None:
+        """Bring every processor that deferred an advance up to where it was advanced."""
+        for settle in self._settlers:
+            settle()
 
     @property
     def max_slice_ps(self) -> int | None:
@@ -331,11 +357,23 @@ class Scheduler:
 
     def run_until(self, time_ps: int) -> bool:
         """Run every pending event with time <= ``time_ps`` in order, including events that
-        callbacks schedule on the way, then set ``now = time_ps``.
+        callbacks schedule on the way, then set ``now = time_ps``.  Every processor has then
+        been advanced (and settled) to ``time_ps``.
 
         Returns True if the run reached ``time_ps``, False if a callback called :meth:`stop`
         (then ``now`` stays at that callback's time and later events stay queued).
         """
+        try:
+            return self.run_until_unsettled(time_ps)
+        finally:
+            for settle in self._settlers:
+                settle()
+
+    def run_until_unsettled(self, time_ps: int) -> bool:
+        """:meth:`run_until`, except that processors which deferred their advance to
+        ``time_ps`` stay deferred: for a caller that then touches only what settles the
+        processors it touches (a host's port access to one board's mailbox), so that the
+        boards it does not touch cost nothing."""
         if type(time_ps) is not int:
             time_ps = _check_time(time_ps, "run_until time")
         if time_ps < self._now:
@@ -418,11 +456,19 @@ class Scheduler:
         finally:
             self._running = False
             self._stop = False
+            for settle in self._settlers:
+                settle()
         return ev
 
     def _fire(self, ev: Event, t: int) -> None:
         self._now = t
         ev._pending = False
+        owner = ev.owner
+        if owner is None:
+            for settle in self._settlers:
+                settle()
+        else:
+            owner.settle()
         try:
             nxt = ev.callback(*ev.args)
         except Exception as exc:

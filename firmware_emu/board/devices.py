@@ -239,6 +239,7 @@ class Mailbox:
     def host_write(self, value: int, time_ps: int | None = None) -> bool:
         """The host writes a byte (at the scheduler's current time unless given).  Returns
         False if the FIFO was full and the byte was lost (the firmware sees RX_OVERRUN)."""
+        self.chip.settle()  # the board is where the host is before it sees the byte
         t = self.chip.scheduler.now if time_ps is None else time_ps
         if value == self.SYNC_TOKEN and self.on_sync is not None:
             self.on_sync(t)
@@ -255,9 +256,12 @@ class Mailbox:
 
     def host_read(self) -> int:
         """The host takes the oldest board byte (FFH if there is none)."""
+        self.chip.settle()
         return self.to_host.popleft() if self.to_host else 0xFF
 
     def host_status(self) -> int:
+        # no settle: only the firmware changes what this reads, and a board whose advance is
+        # deferred (parked in its idle loop) runs no firmware until it is settled
         value = 0
         if self.to_host:
             value |= self.HOST_RX_AVAIL

@@ -59,6 +59,11 @@ class N8097BH:
         self.scheduler = scheduler if scheduler is not None else Scheduler()
         self.cpu = Cpu(memory, sfr=_ChipSfrs(self))
         self._states_cell = self.cpu._cells["states"]  # the CPU's state counter (read only)
+        self._parked = self.cpu._env["parked"]
+        #: The time a deferred advance is owed to (see advance_to), or None.
+        self._owed: int | None = None
+        #: Statistic: advances deferred (the CPU was parked) and later settled in one run.
+        self.deferred_advances = 0
         self._event_names: dict[str, str] = {}
         self._origin_ps = self.clock.origin_ps
         self._state_num = self.clock.state_ps.numerator
@@ -105,11 +110,13 @@ class N8097BH:
         if full is None:
             full = self._event_names[name] = f"{self.name}: {name}"
         event = self.scheduler.at(self.clock.states_to_ps(state), callback, state, *args,
-                                  name=full)
+                                  name=full, owner=self)
         self.cpu.stop_at(state)
         return event
 
     def interrupt(self, level: int) -> None:
+        if self._owed is not None:
+            self.settle()
         self.cpu.request_interrupt(level)
 
     def _extint_pin(self, level: int, time_ps: int, from_ach7: bool) -> None:
@@ -128,6 +135,7 @@ class N8097BH:
     # --- reset ----------------------------------------------------------------------------
     def reset(self, state: int | None = None, cause: str = "reset") -> None:
         """Reset the chip (RESET pin, watchdog, RST): CPU and peripherals, not register RAM."""
+        self.settle()
         state = self.cpu.states if state is None else state
         self.resets.record(state, cause)
         self._pending_cause = cause
@@ -164,12 +172,36 @@ class N8097BH:
         that the scheduler runs it first.  If the event is gone (a reset cancelled it), the
         CPU runs on, to the next pending event or to ``time_ps``: returning early then would
         leave the CPU behind the clock with nothing to advance it again.
+
+        A CPU parked in a proven register-only idle loop (no interrupt pending; see
+        ``Cpu.parked``) defers the advance: until the next event (which the scheduler
+        guarantees is not before ``time_ps``) it can only go round the loop, reading and
+        writing nothing but its registers, so nobody can tell.  It runs there at
+        :meth:`settle`, which the scheduler calls before this chip's events and at the end of
+        a run, and which everything that touches the chip from outside calls first (an
+        interrupt request, the host's side of a board's mailbox).
         """
         # clock.ps_to_states_ceil(time_ps), inline: a board already there (its last
         # instruction ended at or after time_ps) returns at once
         target = -((self._origin_ps - time_ps) * self._state_den // self._state_num)
         if self._states_cell.cell_contents >= target:
             return
+        if self._parked():
+            self._owed = time_ps
+            self.deferred_advances += 1
+            return
+        self._owed = None
+        self._run_to(time_ps, target)
+
+    def settle(self) -> None:
+        """Run a deferred advance now (a no-op if there is none)."""
+        time_ps = self._owed
+        if time_ps is not None:
+            self._owed = None
+            self._run_to(time_ps, -((self._origin_ps - time_ps) * self._state_den
+                                    // self._state_num))
+
+    def _run_to(self, time_ps: int, target: int) -> None:
         run_until = self.cpu.run_until
         states = run_until(target)
         while states < target:  # stopped short: at an event, or where one was cancelled
@@ -185,40 +217,52 @@ class N8097BH:
     # --- the Cpu API, with the peripherals live -------------------------------------------
     @property
     def pc(self) -> int:
+        self.settle()
         return self.cpu.pc
 
     @pc.setter
     def pc(self, value: int) -> None:
+        self.settle()
         self.cpu.pc = value
 
     @property
     def psw(self) -> int:
+        self.settle()
         return self.cpu.psw
 
     @psw.setter
     def psw(self, value: int) -> None:
+        self.settle()
         self.cpu.psw = value
 
     @property
     def states(self) -> int:
+        if self._owed is not None:
+            self.settle()
         return self.cpu.states
 
     def load(self, addr: int, data: bytes) -> None:
+        self.settle()
         self.cpu.load(addr, data)
 
     def read8(self, addr: int) -> int:
+        self.settle()
         return self.cpu.read8(addr)
 
     def read16(self, addr: int) -> int:
+        self.settle()
         return self.cpu.read16(addr)
 
     def write8(self, addr: int, value: int) -> None:
+        self.settle()
         self.cpu.write8(addr, value)
 
     def write16(self, addr: int, value: int) -> None:
+        self.settle()
         self.cpu.write16(addr, value)
 
     def peek8(self, addr: int) -> int:
+        self.settle()
         return self.cpu.peek8(addr)
 
     def step(self) -> int:

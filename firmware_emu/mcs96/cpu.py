@@ -194,10 +194,21 @@ def skip_idle(loop_id, end):
             SKIPPED[0] += k * period
             icount += k * rec[4]
             SKIPPED[1] += k * rec[4]
+            if rec[3]:
+                PARK[0] = rec[2]
+                PARK[1] = nirq
             return k * period
     rec[0] = snap
     rec[1] = end
     return 0
+""",
+    # Whether the CPU is parked: inside a register-only idle loop whose fixed point the last
+    # skip proved, with no interrupt taken since and none pending.  Until something outside
+    # changes a register or requests an interrupt, it only goes round the loop.
+    "parked": """
+def parked():
+    p = PARK[0]
+    return p is not None and nirq == PARK[1] and not irq and p[0] <= pc < p[1] and SKIP
 """,
     "miss": """
 def miss():
@@ -297,6 +308,8 @@ class Cpu:
         self._env = env
         env["LOOPS"] = self._loops
         env["SKIPPED"] = self._skipped
+        self._park = [None, 0]  # the parked loop's (head, end, latch pc), nirq at its skip
+        env["PARK"] = self._park
         self._attach_sfr_env()
         for name, src in _RUNTIME.items():
             env[name] = codegen.bind(codegen.compile_function(src, name), env, self._cells)
@@ -333,6 +346,7 @@ class Cpu:
 
     @pc.setter
     def pc(self, value: int) -> None:
+        self._park[0] = None
         self._set("pc", value & 0xFFFF)
 
     @property
@@ -342,6 +356,7 @@ class Cpu:
 
     @psw.setter
     def psw(self, value: int) -> None:
+        self._park[0] = None
         self._env["set_psw"](value & 0xFFFF)
 
     @property
@@ -363,6 +378,7 @@ class Cpu:
 
     @sp.setter
     def sp(self, value: int) -> None:
+        self._park[0] = None
         self._rw[facts.SP_ADDR >> 1] = value & 0xFFFF
 
     def request_interrupt(self, level: int) -> None:
@@ -388,16 +404,25 @@ class Cpu:
         return self._env["rd16"](addr)
 
     def write8(self, addr: int, value: int) -> None:
+        self._park[0] = None
         self._env["wr8"](addr & 0xFFFF, value & 0xFF)
 
     def write16(self, addr: int, value: int) -> None:
         addr &= 0xFFFF
         value &= 0xFFFF
+        self._park[0] = None
         if addr & 1:
             self.write8(addr, value & 0xFF)
             self.write8((addr + 1) & 0xFFFF, value >> 8)
         else:
             self._env["wr16"](addr, value)
+
+    @property
+    def parked(self) -> bool:
+        """Whether the CPU is parked in a proven register-only idle loop: until an interrupt
+        request or an outside write, it only goes round the loop (see ``N8097BH.advance_to``).
+        Writes through this API, ``pc``/``psw``/``sp``, ``load`` and a reset unpark it."""
+        return self._env["parked"]()
 
     @property
     def instructions(self) -> int:
@@ -459,6 +484,7 @@ class Cpu:
     def load(self, addr: int, data: bytes) -> None:
         """Place ``data`` at ``addr``: below 100H into the register file, else into external
         memory (whatever its type, as a programmer would)."""
+        self._park[0] = None
         data = bytes(data)
         if addr < 0x100:
             n = min(len(data), 0x100 - addr)
@@ -602,6 +628,7 @@ class Cpu:
     def _drop_loops(self, start: int, end: int) -> None:
         """Code in ``start..end`` changed: latches of idle loops over it must be re-checked
         (and every block that ends with one)."""
+        self._park[0] = None
         for loop_id, rec in enumerate(self._loops):
             head, stop, latch = rec[2]
             if head <= end and start < stop:
@@ -618,6 +645,7 @@ class Cpu:
         for i in range(0x10000):
             code[i] = miss
         self._covered[:] = bytes(0x10000)
+        self._park[0] = None
         self._loops.clear()
         self._latches.clear()
         self._blocks.clear()
@@ -627,6 +655,7 @@ class Cpu:
     # --- execution ------------------------------------------------------------------------
     def reset(self) -> None:
         """Chip reset: PC = 2080H, PSW = 0 (flags, I, INT_MASK), INT_PENDING = 0."""
+        self._park[0] = None
         self._set("pc", facts.RESET_PC)
         self._env["set_psw"](0)
         self._set("IP", 0)

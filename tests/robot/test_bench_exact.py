@@ -1,7 +1,8 @@
 """The speed-ups are exact: the robot benchmark's run (three joint boards, SYNC + RPDO + TPDO
 every 10 ms) ends in the same whole state -- every register and memory byte, PC, PSW, state
 count, encoder and drive state, every frame the host received with its time -- with idle
-skipping off and with block compilation off."""
+skipping off (then no board is ever parked, so no advance is deferred either) and with block
+compilation off."""
 
 from __future__ import annotations
 
@@ -14,7 +15,9 @@ def _run(skip: bool = True, blocks: bool = True) -> robot_bench.RobotBenchResult
     for board in robot.boards.values():
         board.chip.cpu.blocks = blocks
         board.chip.cpu.flush_code_cache()
-    return robot_bench.run(0.06, skip, "isa", robot=robot)
+    result = robot_bench.run(0.06, skip, "isa", robot=robot)
+    result.deferred = sum(b.chip.deferred_advances for b in robot.boards.values())
+    return result
 
 
 def test_robot_run_is_identical_with_skipping_and_blocks_on_or_off():
@@ -23,5 +26,6 @@ def test_robot_run_is_identical_with_skipping_and_blocks_on_or_off():
     no_blocks = _run(blocks=False)
     assert fast.tpdos == 6 * fast.cycles > 0  # the boards really answered every cycle
     assert fast.skipped_fraction > 0.3 and no_skip.skipped_fraction == 0
+    assert fast.deferred > 1000 and no_skip.deferred == 0
     assert fast.digest == no_skip.digest == no_blocks.digest
     assert fast.final == no_skip.final == no_blocks.final

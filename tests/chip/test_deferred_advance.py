@@ -1,0 +1,65 @@
+"""A chip parked in a register-only idle loop defers its advances (it runs there only when
+settled): the chip's whole history -- every interrupt entry's state, the final registers, PC,
+state and instruction counts -- is the same as with every advance run at once (idle skipping
+off: nothing is parked), whether interrupts come from events, from outside between runs, or
+runs end settled or not."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+from firmware_emu.chip import N8097BH
+
+# LD SP,#00C0H; LDB INT_MASK,#80H (EXTINT); EI; CLRB 30H;
+# wait: JBC 30H,0,wait; INC 32H; CLRB 30H; SJMP wait
+MAIN = bytes([0xA1, 0xC0, 0x00, 0x18, 0xB1, 0x80, 0x08, 0xFB, 0x11, 0x30,
+              0x30, 0x30, 0xFD, 0x07, 0x32, 0x11, 0x30, 0x27, 0xF7])
+ISR = bytes([0xB1, 0x01, 0x30, 0xF0])  # LDB 30H,#1; RET
+
+
+def _history(skip: bool, seed: int):
+    chip = N8097BH()
+    cpu = chip.cpu
+    cpu.skip_idle_loops = skip
+    chip.load(0x2080, MAIN)
+    chip.load(0x3000, ISR)
+    chip.load(0x200E, bytes([0x00, 0x30]))  # EXTINT vector -> 3000H
+    chip.pc = 0x2080
+    entries = []
+    cpu.set_irq_hook(lambda level, states: entries.append((level, states)))
+    s = chip.scheduler
+    rng = random.Random(seed)
+    t = 0
+    for _ in range(300):
+        t += rng.randrange(1, 30_000_000)  # up to 30 us
+        if rng.random() < 0.3:
+            s.at(t + rng.randrange(0, 9_000_000), chip.interrupt, 7)  # an event without owner
+        (s.run_until_unsettled if rng.random() < 0.7 else s.run_until)(t)
+        if rng.random() < 0.2:
+            chip.interrupt(7)  # from outside, between runs (as a host's mailbox write does)
+    s.run_until(t + 1)
+    return (entries, cpu.states, bytes(cpu.regs), cpu.pc, cpu.psw, cpu.instructions,
+            chip.read16(0x32)), chip.deferred_advances
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_deferred_advances_change_nothing(seed):
+    fast, deferred = _history(True, seed)
+    plain, none = _history(False, seed)
+    assert fast == plain
+    assert none == 0 and deferred > 50  # the parked chip really deferred
+    assert len(fast[0]) > 50 and fast[-1] > 50  # interrupts were taken, the loop counted
+
+
+def test_a_deferred_chip_is_settled_before_it_is_looked_at():
+    chip = N8097BH()
+    chip.load(0x2080, MAIN)
+    chip.pc = 0x2080
+    chip.scheduler.run_until(200_000_000)  # parks in the wait loop
+    assert chip.cpu.parked
+    chip.scheduler.run_until_unsettled(900_000_000)
+    assert chip.cpu.states < chip.clock.ps_to_states_ceil(900_000_000)  # still deferred
+    # the chip's own API settles: its state count is where the clock is
+    assert chip.states >= chip.clock.ps_to_states_ceil(900_000_000)
