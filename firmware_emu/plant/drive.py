@@ -53,6 +53,7 @@ __all__ = [
 _INF = math.inf
 _ZERO, _LIMIT = 1, 2  # switching events found inside a moving segment
 _MAX_SWITCHES = 64  # per evaluated interval; more means a solver bug, not physics
+_PHI_TABLE_SIZE = 1024  # step lengths remembered per drive (the table restarts when full)
 
 
 @dataclass(frozen=True)
@@ -227,6 +228,7 @@ class DcDrive:
         # theta(tau) = theta0 + wss tau + [A^-1 (e(tau) - e0)]_w
         self._k1, self._k2 = -a21 / det, a11 / det
         self._phi_h_entries = self._entries(self._phi(h))
+        self._phi_table: dict[float, tuple[float, float, float, float]] = {}
         self._stick_h = math.exp(-R / L * h)
         self._tc = p.coulomb_Nm
         self._gp, self._gn = p.load_torque_pos_Nm, p.load_torque_neg_Nm
@@ -437,10 +439,11 @@ class DcDrive:
         ec, es = phi
         return (ec + es * self._dhalf, es * self._a12, es * self._a21, ec - es * self._dhalf)
 
-    def _free(self, i0, w0, th0, ss, tau):
-        """Closed-form state after ``tau`` s in a moving mode with steady state ``ss``."""
-        iss, wss, _ = ss
-        # self._entries(self._phi(tau)), inline (the same operations in the same order)
+    def _phi_entries(self, tau: float, keep: bool = True) -> tuple[float, float, float, float]:
+        """``self._entries(self._phi(tau))`` (the same operations in the same order), kept in
+        a per-drive table if ``keep``: the queries of a servo loop repeat a few step lengths,
+        and a table hit gives the very floats a new evaluation would.  (The solver's root
+        searches try step lengths that do not come back: they are not kept.)"""
         if self._osc:
             e = math.exp(self._alpha * tau)
             x = self._beta * tau
@@ -454,7 +457,20 @@ class DcDrive:
                 m = math.expm1(-2.0 * g * tau)
                 ec, es = e1 * (2.0 + m) * 0.5, -e1 * m / (2.0 * g)
         dh = self._dhalf
-        p11, p12, p21, p22 = ec + es * dh, es * self._a12, es * self._a21, ec - es * dh
+        entries = (ec + es * dh, es * self._a12, es * self._a21, ec - es * dh)
+        if not keep:
+            return entries
+        table = self._phi_table
+        if len(table) >= _PHI_TABLE_SIZE:
+            table.clear()
+        table[tau] = entries
+        return entries
+
+    def _free(self, i0, w0, th0, ss, tau):
+        """Closed-form state after ``tau`` s in a moving mode with steady state ``ss``."""
+        iss, wss, _ = ss
+        entries = self._phi_table.get(tau)
+        p11, p12, p21, p22 = entries if entries is not None else self._phi_entries(tau, False)
         ei = i0 - iss
         ew = w0 - wss
         ni = p11 * ei + p12 * ew
@@ -469,6 +485,35 @@ class DcDrive:
         if self._linear:
             i, w, th = self._free(i, w, th, self._ss_for(V, 1), tau)
             return i, w, th, y, mode, blk
+        if mode != 0 and V == self._V and mode * w > 0.0:
+            # Fast path: the shaft turns on through the whole interval (no zero speed, no
+            # speed minimum dipping to zero, no end stop), which is _move's plain outcome,
+            # computed with the same operations in the same order; anything else falls
+            # through to the general solver below, which computes it all again.
+            if mode > 0:
+                iss, wss, c = self._ss_pos
+                lim = self._thmax
+            else:
+                iss, wss, c = self._ss_neg
+                lim = self._thmin
+            entries = self._phi_table.get(tau)
+            p11, p12, p21, p22 = entries if entries is not None else self._phi_entries(tau)
+            ei = i - iss
+            ew = w - wss
+            ni = p11 * ei + p12 * ew
+            nw = p21 * ei + p22 * ew
+            w1 = wss + nw
+            if mode * w1 > 0.0:
+                kt, B = self._kt, self._B
+                d0 = mode * (kt * i - B * w - c)
+                i1 = iss + ni
+                d1 = mode * (kt * i1 - B * w1 - c)
+                th1 = th + wss * tau + self._k1 * (ni - ei) + self._k2 * (nw - ew)
+                if not (d0 < 0.0 < d1) and mode * (th1 - lim) < 0.0:
+                    if self._hb:
+                        u = th1 * self._inv_n
+                        y = min(max(y, u - self._hb), u + self._hb)
+                    return i1, w1, th1, y, mode, blk
         rem = tau
         dep = False
         for _ in range(_MAX_SWITCHES):
@@ -628,19 +673,31 @@ class DcDrive:
         if qc is not None and qc[0] == t_ps and qc[1] == self._version:
             return qc[2]
         if t_ps >= self._t:
-            self.advance_to(t_ps)
-            base = (self._t, self._i, self._w, self._th, self._y, self._mode, self._blk,
-                    self._V)
-        else:
-            base = None
-            for rec in reversed(self._hist):
-                if rec[0] <= t_ps:
-                    base = rec
-                    break
-            if base is None:
-                raise PlantError(f"drive {self.name!r}: t={t_ps} ps is older than the kept "
-                                 f"history (from t={self._hist[0][0]} ps; raise "
-                                 f"solver.history_ps)")
+            # at or after the latest commit: from the committed state, no history lookup
+            if t_ps > self._t_seen:  # self.advance_to(t_ps), its early return inline
+                self._t_seen = t_ps
+            if self._grid_next <= t_ps:
+                self.advance_to(t_ps)
+            t0 = self._t
+            V = self._V
+            if t_ps > t0:
+                i, w, th, y, mode, blk = self._evolve(self._i, self._w, self._th, self._y,
+                                                      self._mode, self._blk, V,
+                                                      (t_ps - t0) * 1e-12)
+                res = (i, w, th, y, mode, blk, V)
+            else:
+                res = (self._i, self._w, self._th, self._y, self._mode, self._blk, V)
+            self._qcache = (t_ps, self._version, res)
+            return res
+        base = None
+        for rec in reversed(self._hist):
+            if rec[0] <= t_ps:
+                base = rec
+                break
+        if base is None:
+            raise PlantError(f"drive {self.name!r}: t={t_ps} ps is older than the kept "
+                             f"history (from t={self._hist[0][0]} ps; raise "
+                             f"solver.history_ps)")
         t0, i, w, th, y, mode, blk, V = base
         if t_ps > t0:
             i, w, th, y, mode, blk = self._evolve(i, w, th, y, mode, blk, V,
