@@ -54,6 +54,7 @@ _INF = math.inf
 _ZERO, _LIMIT = 1, 2  # switching events found inside a moving segment
 _MAX_SWITCHES = 64  # per evaluated interval; more means a solver bug, not physics
 _PHI_TABLE_SIZE = 1024  # step lengths remembered per drive (the table restarts when full)
+_SS_TABLE_SIZE = 1024  # voltages remembered per drive (likewise)
 
 
 @dataclass(frozen=True)
@@ -246,6 +247,7 @@ class DcDrive:
         self._blk = -1 if self._thmin == 0.0 else (1 if self._thmax == 0.0 else 0)
         self._mode = 1 if self._linear else 0
         self._V = 0.0
+        self._ss_table: dict[float, tuple[tuple, tuple]] = {}
         self._set_ss(0.0)
         self._t_seen = start_ps  # latest time a query was answered for
         self._version = 0
@@ -279,10 +281,13 @@ class DcDrive:
                              f"plant was already evaluated at t={self._t_seen} ps")
         if volts == self._V:
             return
-        self.advance_to(t_ps)
-        if t_ps > self._t:
+        if self._grid_next <= t_ps:
+            self.advance_to(t_ps)
+        self._t_seen = t_ps  # (t_ps >= _t_seen was checked above)
+        t0 = self._t
+        if t_ps > t0:
             st = self._evolve(self._i, self._w, self._th, self._y, self._mode, self._blk,
-                              self._V, (t_ps - self._t) * 1e-12)
+                              self._V, (t_ps - t0) * 1e-12)
             self._i, self._w, self._th, self._y, self._mode, self._blk = st
             self._t = t_ps
         self._V = volts
@@ -299,17 +304,18 @@ class DcDrive:
             return
         step = self.grid_step_ps
         h = self._h
+        t = self._t
         i, w, th, y, mode, blk, V = (self._i, self._w, self._th, self._y, self._mode,
                                      self._blk, self._V)
         p11, p12, p21, p22 = self._phi_h_entries
         k1, k2 = self._k1, self._k2
         kt, B = self._kt, self._B
+        linear, hb, inv_n = self._linear, self._hb, self._inv_n
         listeners = self._listeners
         hist = self._hist
         while g <= t_ps:
-            full = g - self._t == step
             done = False
-            if full:
+            if g - t == step:  # a full grid step
                 if mode != 0:
                     if mode > 0:
                         iss, wss, c = self._ss_pos
@@ -322,7 +328,7 @@ class DcDrive:
                     i1 = iss + ni
                     w1 = wss + nw
                     th1 = th + wss * h + k1 * (ni - ei) + k2 * (nw - ew)
-                    if self._linear:
+                    if linear:
                         done = True
                     elif mode * w > 0 and mode * w1 > 0:
                         d0 = mode * (kt * i - B * w - c)
@@ -332,9 +338,9 @@ class DcDrive:
                             done = True
                     if done:
                         i, w, th = i1, w1, th1
-                        if self._hb:
-                            u = th * self._inv_n
-                            y = min(max(y, u - self._hb), u + self._hb)
+                        if hb:
+                            u = th * inv_n
+                            y = min(max(y, u - hb), u + hb)
                 else:
                     iinf = V / self._R
                     i1 = iinf + (i - iinf) * self._stick_h
@@ -343,18 +349,21 @@ class DcDrive:
                         done = True
             if not done:
                 i, w, th, y, mode, blk = self._evolve(i, w, th, y, mode, blk, V,
-                                                      (g - self._t) * 1e-12)
-            self._t = g
+                                                      (g - t) * 1e-12)
+            t = g
             hist.append((g, i, w, th, y, mode, blk, V))
             if listeners:
-                out = y if self._hb else th * self._inv_n
+                out = y if hb else th * inv_n
                 for fn in listeners:
                     fn(g, out)
             g += step
+        self._t = t
         self._grid_next = g
         self._i, self._w, self._th, self._y, self._mode, self._blk = i, w, th, y, mode, blk
         self._version += 1
-        self._prune()
+        oldest = t - self.history_ps  # self._prune(), inline
+        while len(hist) > 1 and hist[1][0] <= oldest:
+            hist.popleft()
 
     def state(self, t_ps: int) -> DriveState:
         i, w, th, y, mode, blk, V = self._at(t_ps)
@@ -415,12 +424,21 @@ class DcDrive:
             hist.popleft()
 
     def _set_ss(self, V: float) -> None:
-        """Steady state (i, w) and constant torque for both directions at voltage V."""
-        R, kt, ke, B, den = self._R, self._kt, self._ke, self._B, self._den
-        c_pos = self._tc + self._gp
-        c_neg = -self._tc + self._gn
-        self._ss_pos = ((B * V + ke * c_pos) / den, (kt * V - R * c_pos) / den, c_pos)
-        self._ss_neg = ((B * V + ke * c_neg) / den, (kt * V - R * c_neg) / den, c_neg)
+        """Steady state (i, w) and constant torque for both directions at voltage V (kept
+        per voltage: a bridge applies a few hundred distinct voltages at most; not 0.0, which
+        as a key would not tell -0.0 from 0.0)."""
+        pair = self._ss_table.get(V) if V else None
+        if pair is None:
+            R, kt, ke, B, den = self._R, self._kt, self._ke, self._B, self._den
+            c_pos = self._tc + self._gp
+            c_neg = -self._tc + self._gn
+            pair = ((B * V + ke * c_pos) / den, (kt * V - R * c_pos) / den, c_pos), \
+                ((B * V + ke * c_neg) / den, (kt * V - R * c_neg) / den, c_neg)
+            if V:
+                if len(self._ss_table) >= _SS_TABLE_SIZE:
+                    self._ss_table.clear()
+                self._ss_table[V] = pair
+        self._ss_pos, self._ss_neg = pair
 
     def _phi(self, tau: float) -> tuple[float, float]:
         """(E c, E s) with Phi(tau) = E c I + E s (A - alpha I)."""
