@@ -95,9 +95,7 @@ class JointBoard:
         if segment is None:
             segment = CanSegment(sched, name=f"{self.name} can")
         clock, cpu = chip.clock, chip.cpu
-
-        def access_time() -> int:
-            return clock.states_to_ps(cpu.states)
+        access_time = chip.now_ps
 
         def stop_cpu_at(time_ps: int) -> None:
             cpu.stop_at(clock.ps_to_states_ceil(time_ps))

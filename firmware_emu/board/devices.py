@@ -61,10 +61,10 @@ class QuadratureCounter:
                              read16=self.read16, peek8=self.peek8)
 
     def _now_ps(self) -> int:
-        return self.chip.clock.states_to_ps(self.chip.cpu.states)
+        return self.chip.now_ps()
 
     def count(self, time_ps: int | None = None) -> int:
-        t = self._now_ps() if time_ps is None else time_ps
+        t = self.chip.now_ps() if time_ps is None else time_ps
         return (self.counts_at(t) - self.offset) & 0xFFFF
 
     def capture(self, time_ps: int) -> None:
@@ -182,8 +182,7 @@ class Mailbox:
         self.devices = (self.data_device, self.status_device)
 
     def _now_ps(self) -> int:
-        chip = self.chip
-        return chip.clock.states_to_ps(chip.cpu.states)
+        return self.chip.now_ps()
 
     # --- the firmware's side --------------------------------------------------------------
     @property

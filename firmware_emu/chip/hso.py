@@ -17,9 +17,10 @@ if TYPE_CHECKING:  # pragma: no cover
     from .n8097bh import N8097BH
 
 CAM_SIZE = 8
+_PIN_MASKS = {6: 0x03, 7: 0x0C}  # channels 6 and 7 drive two pins each
 
 
-@dataclass
+@dataclass(slots=True, eq=False)  # eq=False: an entry is itself (the CAM removes *this* one)
 class CamEntry:
     command: int
     time: int
@@ -105,7 +106,7 @@ class Hso:
         channel = command & 0x0F
         want_int = command & 0x10
         if channel <= 7:
-            pins = {6: 0x03, 7: 0x0C}.get(channel, 1 << channel)
+            pins = _PIN_MASKS.get(channel, 1 << channel)
             levels = self.levels | pins if command & 0x20 else self.levels & ~pins
             self._set_levels(levels, state)
             if want_int:

@@ -64,6 +64,8 @@ class N8097BH:
         self._state_num = self.clock.state_ps.numerator
         self._state_den = self.clock.state_ps.denominator
         self.memory = self.cpu.memory
+        self._scheduler_at = self.scheduler.at
+        self._cpu_stop_at = self.cpu.stop_at
         #: The observation API: listeners for bus accesses, SFR and PWM writes, pins.
         self.observe = ChipObserver(self, _ChipSfrs)
         self.pins: dict[str, Signal] = {n: Signal(f"{name}.{n}") for n in INPUT_PINS}
@@ -104,10 +106,17 @@ class N8097BH:
         full = self._event_names.get(name)
         if full is None:
             full = self._event_names[name] = f"{self.name}: {name}"
-        event = self.scheduler.at(self.clock.states_to_ps(state), callback, state, *args,
-                                  name=full)
-        self.cpu.stop_at(state)
+        # self.clock.states_to_ps(state), inline
+        event = self._scheduler_at(self._origin_ps + state * self._state_num // self._state_den,
+                                   callback, state, *args, name=full)
+        self._cpu_stop_at(state)
         return event
+
+    def now_ps(self) -> int:
+        """Global time (ps) of the CPU's present state (``clock.states_to_ps(cpu.states)``;
+        during an instruction: its start state, where a device access happens)."""
+        return (self._origin_ps
+                + self._states_cell.cell_contents * self._state_num // self._state_den)
 
     def interrupt(self, level: int) -> None:
         self.cpu.request_interrupt(level)
@@ -246,6 +255,7 @@ class _Ports:
         self.p2_latch = 0x00
         self.p1_external = 0xFF
         self.p2_external = 0xFF
+        self._p1_pins = tuple(chip.pins[f"P1.{n}"] for n in range(8))
 
     def reset(self, state: int) -> None:
         self.write_p1(0xFF, state)
@@ -256,9 +266,9 @@ class _Ports:
         self.p1_latch = value
         if changed:
             t = self.chip.clock.states_to_ps(state)
-            for n in range(8):
+            for n, pin in enumerate(self._p1_pins):
                 if changed >> n & 1:
-                    self.chip.pins[f"P1.{n}"].set(value >> n & 1, t)
+                    pin.set(value >> n & 1, t)
 
     def write_p2(self, value: int, state: int) -> None:
         value = (value & P2_WRITABLE) | (self.p2_latch & ~P2_WRITABLE)
@@ -346,29 +356,35 @@ class _ChipSfrs:
             return c.timers.timer1(state)
         if addr == 0x0C:
             return c.timers.t2
+        if addr == 0x02:  # AD_RESULT: its two bytes at once
+            return c.adc.result_word()
         return self.read8(addr, state) | self.read8(addr + 1, state) << 8
 
     # byte writes ------------------------------------------------------------------------
     def write8(self, addr: int, value: int, state: int) -> None:
         c = self.chip
+        # (the SFRs a servo loop writes every period first: the addresses are distinct, so
+        # the order of the tests is only a matter of speed)
         if addr == 0x02:
             c.adc.write_command(value, state)
-        elif addr == 0x03:
-            c.hsi.write_mode(value, state)
         elif addr == 0x04:
             c.hso.write_time_lo(value, state)
         elif addr == 0x05:
             c.hso.write_time_hi(value, state)
         elif addr == 0x06:
             c.hso.write_command(value, state)
-        elif addr == 0x07:
-            c.serial.write_sbuf(value, state)
-        elif addr == 0x0A:
-            c.watchdog.write(value, state)
-        elif addr == 0x0E:
-            c.serial.write_baud(value, state)
+        elif addr == 0x17:
+            c.pwm.write(value, state)
         elif addr == 0x0F:
             c.ports.write_p1(value, state)
+        elif addr == 0x0A:
+            c.watchdog.write(value, state)
+        elif addr == 0x03:
+            c.hsi.write_mode(value, state)
+        elif addr == 0x07:
+            c.serial.write_sbuf(value, state)
+        elif addr == 0x0E:
+            c.serial.write_baud(value, state)
         elif addr == 0x10:
             c.ports.write_p2(value, state)
         elif addr == 0x11:
@@ -380,8 +396,6 @@ class _ChipSfrs:
         elif addr == 0x16:
             c.ioc1 = value
             c.pwm.set_enabled(bool(value & regs.MASK.IOC1_PWM), state)
-        elif addr == 0x17:
-            c.pwm.write(value, state)
         # 0BH-0DH (timer high bytes / TIMER2) and 12H-14H are read-only or reserved: ignored
 
     def write16(self, addr: int, value: int, state: int) -> None:
