@@ -8,6 +8,7 @@ with the channel in bits 2-0 and bit 3 = busy.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -29,7 +30,8 @@ class Adc:
         self.channel = 0
         self.busy = False
         self._event = None
-        self.conversions: list[tuple[int, int, int]] = []  # (start state, channel, code)
+        #: (start state, channel, code) of the last 256 conversions
+        self.conversions: deque[tuple[int, int, int]] = deque(maxlen=256)
 
     def connect(self, channel: int, source: Callable[[int], float]) -> None:
         self.sources[channel] = source
@@ -59,7 +61,6 @@ class Adc:
         self._event = self.chip.at_state(state + CONVERSION_STATES, self._done, code,
                                          name="A/D done")
         self.conversions.append((state, self.channel, code))
-        del self.conversions[:-256]
 
     def _done(self, state: int, code: int) -> None:
         self._event = None

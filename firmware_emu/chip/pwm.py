@@ -7,6 +7,7 @@ effective duty with the exact time it takes effect, so nothing is evaluated per 
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -25,7 +26,8 @@ class Pwm:
         self.duty = 0  # effective value
         self.written = 0
         self.enabled = False  # IOC1.0: P2.5 is the PWM output
-        self.changes: list[tuple[int, int]] = [(0, 0)]  # (effective state, duty) history tail
+        #: (effective state, duty) of the last 64 duty changes
+        self.changes: deque[tuple[int, int]] = deque([(0, 0)], maxlen=64)
         self._listeners: list[Callable[[float, int], None]] = []
         self._last_fraction = 0.0
         self._event = None
@@ -66,7 +68,6 @@ class Pwm:
             return
         self.duty = duty
         self.changes.append((state, duty))
-        del self.changes[:-64]
         self._notify(state)
 
     def _notify(self, state: int) -> None:

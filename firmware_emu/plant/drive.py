@@ -497,17 +497,14 @@ class DcDrive:
                 th0 + wss * tau + self._k1 * (ni - ei) + self._k2 * (nw - ew))
 
     def _evolve(self, i, w, th, y, mode, blk, V, tau):
-        """Exact hybrid evolution over ``tau`` seconds from a state; commits nothing."""
-        if tau <= 0.0:
-            return i, w, th, y, mode, blk
-        if self._linear:
-            i, w, th = self._free(i, w, th, self._ss_for(V, 1), tau)
-            return i, w, th, y, mode, blk
-        if mode != 0 and V == self._V and mode * w > 0.0:
-            # Fast path: the shaft turns on through the whole interval (no zero speed, no
-            # speed minimum dipping to zero, no end stop), which is _move's plain outcome,
-            # computed with the same operations in the same order; anything else falls
-            # through to the general solver below, which computes it all again.
+        """Exact hybrid evolution over ``tau`` seconds from a state; commits nothing.
+
+        The common case first: the shaft turns on through the whole interval at the present
+        voltage (no zero speed, no speed minimum dipping to zero, no end stop), which is
+        :meth:`_move`'s plain outcome, computed here with the same operations in the same
+        order.  Anything else goes to :meth:`_evolve_general`, which computes it all again
+        (a test replaces this method by that one and compares)."""
+        if mode != 0 and V == self._V and mode * w > 0.0 and tau > 0.0 and not self._linear:
             if mode > 0:
                 iss, wss, c = self._ss_pos
                 lim = self._thmax
@@ -532,6 +529,15 @@ class DcDrive:
                         u = th1 * self._inv_n
                         y = min(max(y, u - self._hb), u + self._hb)
                     return i1, w1, th1, y, mode, blk
+        return self._evolve_general(i, w, th, y, mode, blk, V, tau)
+
+    def _evolve_general(self, i, w, th, y, mode, blk, V, tau):
+        """Exact hybrid evolution over ``tau`` seconds from a state; commits nothing."""
+        if tau <= 0.0:
+            return i, w, th, y, mode, blk
+        if self._linear:
+            i, w, th = self._free(i, w, th, self._ss_for(V, 1), tau)
+            return i, w, th, y, mode, blk
         rem = tau
         dep = False
         for _ in range(_MAX_SWITCHES):

@@ -76,6 +76,45 @@ def test_dense_and_sparse_queries_give_identical_results(name):
     assert 0 in modes and len(modes) > 1  # the scenario really switches
 
 
+def servo_like_inputs(seed, t_end):
+    """A servo loop's pattern: one voltage change per 1 ms tick, on a PWM period boundary
+    (64 us) a few periods into the tick, so that step lengths repeat."""
+    rng = random.Random(seed)
+    levels = [24.0, -24.0, 0.0, 3.5, -3.5, 7.0, 0.05]
+    return [(k * MS + rng.randrange(1, 15) * 64_000_000,
+             rng.choice(levels) if rng.random() < 0.3 else rng.uniform(-24.0, 24.0))
+            for k in range(t_end // MS)]
+
+
+def general_solver_only(make):
+    def make_general():
+        d = make()
+        d._evolve = d._evolve_general  # no shortcut: every interval through the solver
+        return d
+    return make_general
+
+
+@pytest.mark.parametrize("name", sorted(SCENARIOS))
+@pytest.mark.parametrize("pattern", ["random", "servo-like"])
+def test_shortcuts_give_exactly_the_general_solvers_results(name, pattern):
+    """The common-case shortcut of DcDrive._evolve and its tables of Phi entries and steady
+    states change no bit of any result."""
+    t_end = 1_500 * MS
+    if pattern == "random":
+        inputs = random_inputs(5, 150, t_end)
+        rng = random.Random(8)
+        queries = sorted(rng.randrange(0, t_end) for _ in range(4_000))
+    else:
+        inputs = servo_like_inputs(6, t_end)
+        queries = [k * MS + off for k in range(t_end // MS) for off in (312_250, 900_500)]
+    checks = list(range(0, t_end, 10 * MS))
+    shortcut = run(SCENARIOS[name], inputs, queries, checks)
+    general = run(general_solver_only(SCENARIOS[name]), inputs, queries, checks)
+    assert repr(shortcut) == repr(general)  # bit for bit (repr tells -0.0 from 0.0)
+    modes = {s[0][5] for s in shortcut}
+    assert len(modes) > 1  # the scenario switches, so both paths are taken
+
+
 def test_screw_scenario_reaches_both_end_stops():
     t_end = 30_000 * MS
     inputs = [(0, 24.0), (8_000 * MS, -24.0), (20_000 * MS, 24.0), (22_000 * MS, 0.0)]
