@@ -29,7 +29,8 @@ class Adc:
         self.result = 0  # 10-bit code of the last conversion
         self.channel = 0
         self.busy = False
-        self._event = None
+        self._event = None  # the pending end of conversion, if any
+        self._done_event = None  # the event that ends conversions (rearmed for each one)
         #: (start state, channel, code) of the last 256 conversions
         self.conversions: deque[tuple[int, int, int]] = deque(maxlen=256)
 
@@ -50,16 +51,20 @@ class Adc:
 
     def start(self, state: int, from_hso: bool = False) -> None:
         """Start a conversion of the AD_COMMAND channel (a new start restarts a busy one)."""
-        if self._event is not None:
-            self._event.cancel()
         self.channel = self.command & 7
         source = self.sources[self.channel]
         volts = source(self.chip.clock.states_to_ps(state)) if source is not None else 0.0
         code = int(volts / VREF_V * 1024)
         code = 0 if code < 0 else 1023 if code > 1023 else code
         self.busy = True
-        self._event = self.chip.at_state(state + CONVERSION_STATES, self._done, code,
-                                         name="A/D done")
+        # one event for every conversion: a restart moves a pending one (it never ends twice)
+        event = self._done_event
+        if event is None:
+            event = self._done_event = self.chip.at_state(state + CONVERSION_STATES,
+                                                          self._done, code, name="A/D done")
+        else:
+            self.chip.rearm_at_state(event, state + CONVERSION_STATES, code)
+        self._event = event
         self.conversions.append((state, self.channel, code))
 
     def _done(self, state: int, code: int) -> None:

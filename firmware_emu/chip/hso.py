@@ -38,6 +38,7 @@ class Hso:
         self.levels = 0  # HSO.0-HSO.5 output latches (IOS0 bits 0-5)
         self.fired: list[tuple[int, int, int]] = []  # (state, command, time), for tests/traces
         self.keep_log = False
+        self._spare_events: list = []  # match events that have run, for new entries
 
     def reset(self, state: int) -> None:
         for entry in self.cam:
@@ -83,7 +84,12 @@ class Hso:
             now = timers.t1_ticks(state)
             delta = (entry.time - now) & 0xFFFF or 0x10000
             fire = timers.t1_tick_state(now + delta)
-            entry.event = self.chip.at_state(fire, self._fire, entry, name="HSO match")
+            spare = self._spare_events
+            if spare:  # an event of an entry that has fired, rearmed for this one
+                entry.event = event = spare.pop()
+                self.chip.rearm_at_state(event, fire, entry)
+            else:
+                entry.event = self.chip.at_state(fire, self._fire, entry, name="HSO match")
 
     def timer2_changed(self, state: int) -> None:
         t2 = self.chip.timers.t2
@@ -94,12 +100,15 @@ class Hso:
         if entry not in self.cam:  # pragma: no cover - removed by a reset
             return
         self.cam.remove(entry)
+        event, entry.event = entry.event, None
         if self.keep_log:
             self.fired.append((state, entry.command, entry.time))
         self._action(entry.command, state)
         if self.holding is not None:
             held, self.holding = self.holding, None
             self._insert(held, state)
+        if event is not None:  # it has run (a TIMER1 entry fires only by its event)
+            self._spare_events.append(event)
 
     def _action(self, command: int, state: int) -> None:
         chip = self.chip

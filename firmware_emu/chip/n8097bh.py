@@ -112,6 +112,15 @@ class N8097BH:
         self._cpu_stop_at(state)
         return event
 
+    def rearm_at_state(self, event, state: int, *args) -> None:
+        """Schedule ``event``, one :meth:`at_state` made (pending, ran or cancelled), again:
+        ``callback(state, *args)`` at ``state``, as a new :meth:`at_state` would (a fresh
+        place in the queue; a pending one is moved), without making a new event."""
+        event.args = (state, *args)
+        # self.clock.states_to_ps(state), inline
+        event.reschedule(self._origin_ps + state * self._state_num // self._state_den)
+        self._cpu_stop_at(state)
+
     def now_ps(self) -> int:
         """Global time (ps) of the CPU's present state (``clock.states_to_ps(cpu.states)``;
         during an instruction: its start state, where a device access happens)."""

@@ -30,7 +30,8 @@ class Pwm:
         self.changes: deque[tuple[int, int]] = deque([(0, 0)], maxlen=64)
         self._listeners: list[Callable[[float, int], None]] = []
         self._last_fraction = 0.0
-        self._event = None
+        self._event = None  # the pending reload, if any
+        self._reload_event = None
 
     def connect(self, listener: Callable[[float, int], None]) -> None:
         """``listener(high_fraction, time_ps)`` whenever the average level of P2.5 changes:
@@ -52,8 +53,13 @@ class Pwm:
     def write(self, value: int, state: int) -> None:
         self.written = value
         if self._event is None and value != self.duty:
-            self._event = self.chip.at_state(self.next_period_start(state), self._period,
-                                             name="PWM reload")
+            event = self._reload_event  # one event for every reload, rearmed
+            if event is None:
+                event = self._reload_event = self.chip.at_state(
+                    self.next_period_start(state), self._period, name="PWM reload")
+            else:
+                self.chip.rearm_at_state(event, self.next_period_start(state))
+            self._event = event
 
     def _period(self, state: int) -> None:
         self._event = None
