@@ -305,8 +305,13 @@ class DcDrive:
         step = self.grid_step_ps
         h = self._h
         t = self._t
-        i, w, th, y, mode, blk, V = (self._i, self._w, self._th, self._y, self._mode,
-                                     self._blk, self._V)
+        i = self._i  # (one by one: no tuple built and unpacked)
+        w = self._w
+        th = self._th
+        y = self._y
+        mode = self._mode
+        blk = self._blk
+        V = self._V
         p11, p12, p21, p22 = self._phi_h_entries
         k1, k2 = self._k1, self._k2
         kt, B = self._kt, self._B
@@ -328,14 +333,21 @@ class DcDrive:
                     i1 = iss + ni
                     w1 = wss + nw
                     th1 = th + wss * h + k1 * (ni - ei) + k2 * (nw - ew)
+                    # plain if the speed keeps its sign, the speed has no minimum inside
+                    # and no end stop is reached: mode * w > 0 and mode * w1 > 0, and not
+                    # (d0 < 0 < d1) for d = mode * (kt i - B w - c), as sign tests on
+                    # floats (the same outcomes, fewer operations)
                     if linear:
                         done = True
-                    elif mode * w > 0 and mode * w1 > 0:
-                        d0 = mode * (kt * i - B * w - c)
-                        d1 = mode * (kt * i1 - B * w1 - c)
-                        if not (d0 < 0 < d1) and (th1 < self._thmax if mode > 0
-                                                  else th1 > self._thmin):
-                            done = True
+                    elif mode > 0:
+                        if w > 0.0 and w1 > 0.0:
+                            x0 = kt * i - B * w - c
+                            x1 = kt * i1 - B * w1 - c
+                            done = not (x0 < 0.0 < x1) and th1 < self._thmax
+                    elif w < 0.0 and w1 < 0.0:
+                        x0 = kt * i - B * w - c
+                        x1 = kt * i1 - B * w1 - c
+                        done = not (x0 > 0.0 > x1) and th1 > self._thmin
                     if done:
                         i, w, th = i1, w1, th1
                         if hb:
@@ -359,7 +371,12 @@ class DcDrive:
             g += step
         self._t = t
         self._grid_next = g
-        self._i, self._w, self._th, self._y, self._mode, self._blk = i, w, th, y, mode, blk
+        self._i = i
+        self._w = w
+        self._th = th
+        self._y = y
+        self._mode = mode
+        self._blk = blk
         self._version += 1
         oldest = t - self.history_ps  # self._prune(), inline
         while len(hist) > 1 and hist[1][0] <= oldest:
@@ -504,13 +521,14 @@ class DcDrive:
         :meth:`_move`'s plain outcome, computed here with the same operations in the same
         order.  Anything else goes to :meth:`_evolve_general`, which computes it all again
         (a test replaces this method by that one and compares)."""
-        if mode != 0 and V == self._V and mode * w > 0.0 and tau > 0.0 and not self._linear:
+        # (the tests of _move's on the signs of mode * x, as sign tests of x: the same
+        # outcomes, fewer operations)
+        if ((w > 0.0 if mode > 0 else mode < 0 and w < 0.0) and V == self._V and tau > 0.0
+                and not self._linear):
             if mode > 0:
                 iss, wss, c = self._ss_pos
-                lim = self._thmax
             else:
                 iss, wss, c = self._ss_neg
-                lim = self._thmin
             entries = self._phi_table.get(tau)
             p11, p12, p21, p22 = entries if entries is not None else self._phi_entries(tau)
             ei = i - iss
@@ -518,13 +536,14 @@ class DcDrive:
             ni = p11 * ei + p12 * ew
             nw = p21 * ei + p22 * ew
             w1 = wss + nw
-            if mode * w1 > 0.0:
+            if w1 > 0.0 if mode > 0 else w1 < 0.0:
                 kt, B = self._kt, self._B
-                d0 = mode * (kt * i - B * w - c)
+                x0 = kt * i - B * w - c
                 i1 = iss + ni
-                d1 = mode * (kt * i1 - B * w1 - c)
+                x1 = kt * i1 - B * w1 - c
                 th1 = th + wss * tau + self._k1 * (ni - ei) + self._k2 * (nw - ew)
-                if not (d0 < 0.0 < d1) and mode * (th1 - lim) < 0.0:
+                if (not (x0 < 0.0 < x1) and th1 < self._thmax if mode > 0
+                        else not (x0 > 0.0 > x1) and th1 > self._thmin):
                     if self._hb:
                         u = th1 * self._inv_n
                         y = min(max(y, u - self._hb), u + self._hb)
