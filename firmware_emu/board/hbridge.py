@@ -63,7 +63,9 @@ class HBridge:
         p = self.params
         if not self.enabled or self.braking:
             return 0.0
-        effective = max(0.0, self.duty - p.deadband_fraction)
+        effective = self.duty - p.deadband_fraction
+        if not effective > 0.0:  # max(0.0, effective), without the call (the same result)
+            effective = 0.0
         volts = p.supply_V * effective
         return volts if self.forward else -volts
 

@@ -293,7 +293,12 @@ class DcDrive:
         self._V = volts
         self._set_ss(volts)
         self._version += 1
-        self._record()
+        hist = self._hist  # self._record(), inline
+        hist.append((self._t, self._i, self._w, self._th, self._y, self._mode, self._blk,
+                     volts))
+        oldest = self._t - self.history_ps
+        while len(hist) > 1 and hist[1][0] <= oldest:
+            hist.popleft()
 
     def advance_to(self, t_ps: int) -> None:
         """Commit every grid point up to ``t_ps`` (queries do this themselves)."""
