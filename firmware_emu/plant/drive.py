@@ -479,11 +479,22 @@ class DcDrive:
         ec, es = phi
         return (ec + es * self._dhalf, es * self._a12, es * self._a21, ec - es * self._dhalf)
 
-    def _phi_entries(self, tau: float, keep: bool = True) -> tuple[float, float, float, float]:
-        """``self._entries(self._phi(tau))`` (the same operations in the same order), kept in
-        a per-drive table if ``keep``: the queries of a servo loop repeat a few step lengths,
-        and a table hit gives the very floats a new evaluation would.  (The solver's root
-        searches try step lengths that do not come back: they are not kept.)"""
+    def _phi_entries(self, tau: float) -> tuple[float, float, float, float]:
+        """``self._entries(self._phi(tau))``, kept in a per-drive table for the shortcut of
+        :meth:`_evolve`: a servo loop's queries repeat a few step lengths, and a table hit
+        gives the very floats a new evaluation would.  (The solver's root searches try step
+        lengths that do not come back: :meth:`_free` computes without the table.)"""
+        entries = self._entries(self._phi(tau))
+        table = self._phi_table
+        if len(table) >= _PHI_TABLE_SIZE:
+            table.clear()
+        table[tau] = entries
+        return entries
+
+    def _free(self, i0, w0, th0, ss, tau):
+        """Closed-form state after ``tau`` s in a moving mode with steady state ``ss``."""
+        iss, wss, _ = ss
+        # self._entries(self._phi(tau)), inline (the same operations in the same order)
         if self._osc:
             e = math.exp(self._alpha * tau)
             x = self._beta * tau
@@ -497,20 +508,7 @@ class DcDrive:
                 m = math.expm1(-2.0 * g * tau)
                 ec, es = e1 * (2.0 + m) * 0.5, -e1 * m / (2.0 * g)
         dh = self._dhalf
-        entries = (ec + es * dh, es * self._a12, es * self._a21, ec - es * dh)
-        if not keep:
-            return entries
-        table = self._phi_table
-        if len(table) >= _PHI_TABLE_SIZE:
-            table.clear()
-        table[tau] = entries
-        return entries
-
-    def _free(self, i0, w0, th0, ss, tau):
-        """Closed-form state after ``tau`` s in a moving mode with steady state ``ss``."""
-        iss, wss, _ = ss
-        entries = self._phi_table.get(tau)
-        p11, p12, p21, p22 = entries if entries is not None else self._phi_entries(tau, False)
+        p11, p12, p21, p22 = ec + es * dh, es * self._a12, es * self._a21, ec - es * dh
         ei = i0 - iss
         ew = w0 - wss
         ni = p11 * ei + p12 * ew
