@@ -53,6 +53,8 @@ __all__ = [
 _INF = math.inf
 _ZERO, _LIMIT = 1, 2  # switching events found inside a moving segment
 _MAX_SWITCHES = 64  # per evaluated interval; more means a solver bug, not physics
+_PHI_TABLE_SIZE = 1024  # step lengths remembered per drive (the table restarts when full)
+_SS_TABLE_SIZE = 1024  # voltages remembered per drive (likewise)
 
 
 @dataclass(frozen=True)
@@ -227,6 +229,7 @@ class DcDrive:
         # theta(tau) = theta0 + wss tau + [A^-1 (e(tau) - e0)]_w
         self._k1, self._k2 = -a21 / det, a11 / det
         self._phi_h_entries = self._entries(self._phi(h))
+        self._phi_table: dict[float, tuple[float, float, float, float]] = {}
         self._stick_h = math.exp(-R / L * h)
         self._tc = p.coulomb_Nm
         self._gp, self._gn = p.load_torque_pos_Nm, p.load_torque_neg_Nm
@@ -244,6 +247,7 @@ class DcDrive:
         self._blk = -1 if self._thmin == 0.0 else (1 if self._thmax == 0.0 else 0)
         self._mode = 1 if self._linear else 0
         self._V = 0.0
+        self._ss_table: dict[float, tuple[tuple, tuple]] = {}
         self._set_ss(0.0)
         self._t_seen = start_ps  # latest time a query was answered for
         self._version = 0
@@ -277,16 +281,24 @@ class DcDrive:
                              f"plant was already evaluated at t={self._t_seen} ps")
         if volts == self._V:
             return
-        self.advance_to(t_ps)
-        if t_ps > self._t:
+        if self._grid_next <= t_ps:
+            self.advance_to(t_ps)
+        self._t_seen = t_ps  # (t_ps >= _t_seen was checked above)
+        t0 = self._t
+        if t_ps > t0:
             st = self._evolve(self._i, self._w, self._th, self._y, self._mode, self._blk,
-                              self._V, (t_ps - self._t) * 1e-12)
+                              self._V, (t_ps - t0) * 1e-12)
             self._i, self._w, self._th, self._y, self._mode, self._blk = st
             self._t = t_ps
         self._V = volts
         self._set_ss(volts)
         self._version += 1
-        self._record()
+        hist = self._hist  # self._record(), inline
+        hist.append((self._t, self._i, self._w, self._th, self._y, self._mode, self._blk,
+                     volts))
+        oldest = self._t - self.history_ps
+        while len(hist) > 1 and hist[1][0] <= oldest:
+            hist.popleft()
 
     def advance_to(self, t_ps: int) -> None:
         """Commit every grid point up to ``t_ps`` (queries do this themselves)."""
@@ -297,17 +309,23 @@ class DcDrive:
             return
         step = self.grid_step_ps
         h = self._h
-        i, w, th, y, mode, blk, V = (self._i, self._w, self._th, self._y, self._mode,
-                                     self._blk, self._V)
+        t = self._t
+        i = self._i  # (one by one: no tuple built and unpacked)
+        w = self._w
+        th = self._th
+        y = self._y
+        mode = self._mode
+        blk = self._blk
+        V = self._V
         p11, p12, p21, p22 = self._phi_h_entries
         k1, k2 = self._k1, self._k2
         kt, B = self._kt, self._B
+        linear, hb, inv_n = self._linear, self._hb, self._inv_n
         listeners = self._listeners
         hist = self._hist
         while g <= t_ps:
-            full = g - self._t == step
             done = False
-            if full:
+            if g - t == step:  # a full grid step
                 if mode != 0:
                     if mode > 0:
                         iss, wss, c = self._ss_pos
@@ -320,19 +338,26 @@ class DcDrive:
                     i1 = iss + ni
                     w1 = wss + nw
                     th1 = th + wss * h + k1 * (ni - ei) + k2 * (nw - ew)
-                    if self._linear:
+                    # plain if the speed keeps its sign, the speed has no minimum inside
+                    # and no end stop is reached: mode * w > 0 and mode * w1 > 0, and not
+                    # (d0 < 0 < d1) for d = mode * (kt i - B w - c), as sign tests on
+                    # floats (the same outcomes, fewer operations)
+                    if linear:
                         done = True
-                    elif mode * w > 0 and mode * w1 > 0:
-                        d0 = mode * (kt * i - B * w - c)
-                        d1 = mode * (kt * i1 - B * w1 - c)
-                        if not (d0 < 0 < d1) and (th1 < self._thmax if mode > 0
-                                                  else th1 > self._thmin):
-                            done = True
+                    elif mode > 0:
+                        if w > 0.0 and w1 > 0.0:
+                            x0 = kt * i - B * w - c
+                            x1 = kt * i1 - B * w1 - c
+                            done = not (x0 < 0.0 < x1) and th1 < self._thmax
+                    elif w < 0.0 and w1 < 0.0:
+                        x0 = kt * i - B * w - c
+                        x1 = kt * i1 - B * w1 - c
+                        done = not (x0 > 0.0 > x1) and th1 > self._thmin
                     if done:
                         i, w, th = i1, w1, th1
-                        if self._hb:
-                            u = th * self._inv_n
-                            y = min(max(y, u - self._hb), u + self._hb)
+                        if hb:
+                            u = th * inv_n
+                            y = min(max(y, u - hb), u + hb)
                 else:
                     iinf = V / self._R
                     i1 = iinf + (i - iinf) * self._stick_h
@@ -341,18 +366,26 @@ class DcDrive:
                         done = True
             if not done:
                 i, w, th, y, mode, blk = self._evolve(i, w, th, y, mode, blk, V,
-                                                      (g - self._t) * 1e-12)
-            self._t = g
+                                                      (g - t) * 1e-12)
+            t = g
             hist.append((g, i, w, th, y, mode, blk, V))
             if listeners:
-                out = y if self._hb else th * self._inv_n
+                out = y if hb else th * inv_n
                 for fn in listeners:
                     fn(g, out)
             g += step
+        self._t = t
         self._grid_next = g
-        self._i, self._w, self._th, self._y, self._mode, self._blk = i, w, th, y, mode, blk
+        self._i = i
+        self._w = w
+        self._th = th
+        self._y = y
+        self._mode = mode
+        self._blk = blk
         self._version += 1
-        self._prune()
+        oldest = t - self.history_ps  # self._prune(), inline
+        while len(hist) > 1 and hist[1][0] <= oldest:
+            hist.popleft()
 
     def state(self, t_ps: int) -> DriveState:
         i, w, th, y, mode, blk, V = self._at(t_ps)
@@ -413,12 +446,21 @@ class DcDrive:
             hist.popleft()
 
     def _set_ss(self, V: float) -> None:
-        """Steady state (i, w) and constant torque for both directions at voltage V."""
-        R, kt, ke, B, den = self._R, self._kt, self._ke, self._B, self._den
-        c_pos = self._tc + self._gp
-        c_neg = -self._tc + self._gn
-        self._ss_pos = ((B * V + ke * c_pos) / den, (kt * V - R * c_pos) / den, c_pos)
-        self._ss_neg = ((B * V + ke * c_neg) / den, (kt * V - R * c_neg) / den, c_neg)
+        """Steady state (i, w) and constant torque for both directions at voltage V (kept
+        per voltage: a bridge applies a few hundred distinct voltages at most; not 0.0, which
+        as a key would not tell -0.0 from 0.0)."""
+        pair = self._ss_table.get(V) if V else None
+        if pair is None:
+            R, kt, ke, B, den = self._R, self._kt, self._ke, self._B, self._den
+            c_pos = self._tc + self._gp
+            c_neg = -self._tc + self._gn
+            pair = ((B * V + ke * c_pos) / den, (kt * V - R * c_pos) / den, c_pos), \
+                ((B * V + ke * c_neg) / den, (kt * V - R * c_neg) / den, c_neg)
+            if V:
+                if len(self._ss_table) >= _SS_TABLE_SIZE:
+                    self._ss_table.clear()
+                self._ss_table[V] = pair
+        self._ss_pos, self._ss_neg = pair
 
     def _phi(self, tau: float) -> tuple[float, float]:
         """(E c, E s) with Phi(tau) = E c I + E s (A - alpha I)."""
@@ -436,6 +478,18 @@ class DcDrive:
     def _entries(self, phi: tuple[float, float]) -> tuple[float, float, float, float]:
         ec, es = phi
         return (ec + es * self._dhalf, es * self._a12, es * self._a21, ec - es * self._dhalf)
+
+    def _phi_entries(self, tau: float) -> tuple[float, float, float, float]:
+        """``self._entries(self._phi(tau))``, kept in a per-drive table for the shortcut of
+        :meth:`_evolve`: a servo loop's queries repeat a few step lengths, and a table hit
+        gives the very floats a new evaluation would.  (The solver's root searches try step
+        lengths that do not come back: :meth:`_free` computes without the table.)"""
+        entries = self._entries(self._phi(tau))
+        table = self._phi_table
+        if len(table) >= _PHI_TABLE_SIZE:
+            table.clear()
+        table[tau] = entries
+        return entries
 
     def _free(self, i0, w0, th0, ss, tau):
         """Closed-form state after ``tau`` s in a moving mode with steady state ``ss``."""
@@ -463,6 +517,43 @@ class DcDrive:
                 th0 + wss * tau + self._k1 * (ni - ei) + self._k2 * (nw - ew))
 
     def _evolve(self, i, w, th, y, mode, blk, V, tau):
+        """Exact hybrid evolution over ``tau`` seconds from a state; commits nothing.
+
+        The common case first: the shaft turns on through the whole interval at the present
+        voltage (no zero speed, no speed minimum dipping to zero, no end stop), which is
+        :meth:`_move`'s plain outcome, computed here with the same operations in the same
+        order.  Anything else goes to :meth:`_evolve_general`, which computes it all again
+        (a test replaces this method by that one and compares)."""
+        # (the tests of _move's on the signs of mode * x, as sign tests of x: the same
+        # outcomes, fewer operations)
+        if ((w > 0.0 if mode > 0 else mode < 0 and w < 0.0) and V == self._V and tau > 0.0
+                and not self._linear):
+            if mode > 0:
+                iss, wss, c = self._ss_pos
+            else:
+                iss, wss, c = self._ss_neg
+            entries = self._phi_table.get(tau)
+            p11, p12, p21, p22 = entries if entries is not None else self._phi_entries(tau)
+            ei = i - iss
+            ew = w - wss
+            ni = p11 * ei + p12 * ew
+            nw = p21 * ei + p22 * ew
+            w1 = wss + nw
+            if w1 > 0.0 if mode > 0 else w1 < 0.0:
+                kt, B = self._kt, self._B
+                x0 = kt * i - B * w - c
+                i1 = iss + ni
+                x1 = kt * i1 - B * w1 - c
+                th1 = th + wss * tau + self._k1 * (ni - ei) + self._k2 * (nw - ew)
+                if (not (x0 < 0.0 < x1) and th1 < self._thmax if mode > 0
+                        else not (x0 > 0.0 > x1) and th1 > self._thmin):
+                    if self._hb:
+                        u = th1 * self._inv_n
+                        y = min(max(y, u - self._hb), u + self._hb)
+                    return i1, w1, th1, y, mode, blk
+        return self._evolve_general(i, w, th, y, mode, blk, V, tau)
+
+    def _evolve_general(self, i, w, th, y, mode, blk, V, tau):
         """Exact hybrid evolution over ``tau`` seconds from a state; commits nothing."""
         if tau <= 0.0:
             return i, w, th, y, mode, blk
@@ -628,19 +719,31 @@ class DcDrive:
         if qc is not None and qc[0] == t_ps and qc[1] == self._version:
             return qc[2]
         if t_ps >= self._t:
-            self.advance_to(t_ps)
-            base = (self._t, self._i, self._w, self._th, self._y, self._mode, self._blk,
-                    self._V)
-        else:
-            base = None
-            for rec in reversed(self._hist):
-                if rec[0] <= t_ps:
-                    base = rec
-                    break
-            if base is None:
-                raise PlantError(f"drive {self.name!r}: t={t_ps} ps is older than the kept "
-                                 f"history (from t={self._hist[0][0]} ps; raise "
-                                 f"solver.history_ps)")
+            # at or after the latest commit: from the committed state, no history lookup
+            if t_ps > self._t_seen:  # self.advance_to(t_ps), its early return inline
+                self._t_seen = t_ps
+            if self._grid_next <= t_ps:
+                self.advance_to(t_ps)
+            t0 = self._t
+            V = self._V
+            if t_ps > t0:
+                i, w, th, y, mode, blk = self._evolve(self._i, self._w, self._th, self._y,
+                                                      self._mode, self._blk, V,
+                                                      (t_ps - t0) * 1e-12)
+                res = (i, w, th, y, mode, blk, V)
+            else:
+                res = (self._i, self._w, self._th, self._y, self._mode, self._blk, V)
+            self._qcache = (t_ps, self._version, res)
+            return res
+        base = None
+        for rec in reversed(self._hist):
+            if rec[0] <= t_ps:
+                base = rec
+                break
+        if base is None:
+            raise PlantError(f"drive {self.name!r}: t={t_ps} ps is older than the kept "
+                             f"history (from t={self._hist[0][0]} ps; raise "
+                             f"solver.history_ps)")
         t0, i, w, th, y, mode, blk, V = base
         if t_ps > t0:
             i, w, th, y, mode, blk = self._evolve(i, w, th, y, mode, blk, V,
