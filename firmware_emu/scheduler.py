@@ -221,7 +221,8 @@ class Scheduler:
         return Periodic(self, period_ps, start_ps, callback, args, name)
 
     def _push(self, ev: Event, time_ps: int) -> None:
-        time_ps = _check_time(time_ps, f"time of event {ev.name!r}")
+        if type(time_ps) is not int:  # (the message is built only when it is needed)
+            time_ps = _check_time(time_ps, f"time of event {ev.name!r}")
         if time_ps < self._now:
             raise SchedulerError(f"event {ev.name!r} scheduled at t={time_ps} ps, "
                                  f"before now={self._now} ps")
