@@ -111,10 +111,12 @@ def _figures(kind: str, samples, target: int, t_eff: float, ramp_s: float,
 def run_closed_loop(kind: str = "step", target: int = 20_000, *, ramp_s: float = 0.2,
                     duration_s: float = 0.6, link: str = "isa", node: int = 1,
                     period_s: float = 0.01, sample_s: float = 0.001,
-                    steady_window_s: float = 0.2) -> ClosedLoopResult:
+                    steady_window_s: float = 0.2,
+                    gains: tuple[int, int, int] | None = None) -> ClosedLoopResult:
     """Command ``target`` counts/s on joint ``node`` as a step (or a ramp over ``ramp_s``)
     after 50 ms at standstill; run ``duration_s`` after the command begins; the samples and
-    the figures of :class:`ClosedLoopResult`."""
+    the figures of :class:`ClosedLoopResult`.  ``gains`` (Kp, Kd, shift): the servo's gains
+    written to 2001H-2003H before the drive is enabled (default: the firmware's)."""
     if kind not in KINDS:
         raise EmulationError(f"closed loop: kind {kind!r} must be one of {', '.join(KINDS)}")
     if not isinstance(target, int) or target == 0 or abs(target) > 100_000:
@@ -123,6 +125,11 @@ def run_closed_loop(kind: str = "step", target: int = 20_000, *, ramp_s: float =
     if not duration_s > steady_window_s > 0 or not 0 < sample_s <= period_s:
         raise EmulationError("closed loop: need duration_s > steady_window_s > 0 and "
                              "0 < sample_s <= period_s")
+    if gains is not None and (
+            len(gains) != 3 or any(isinstance(g, bool) or not isinstance(g, int) for g in gains)
+            or not (0 <= gains[0] <= 32767 and 0 <= gains[1] <= 32767 and 0 <= gains[2] <= 15)):
+        raise EmulationError(f"closed loop: gains {gains!r} must be three integers Kp, Kd "
+                             "(0 .. 32767) and shift (0 .. 15)")
     if kind == "ramp" and not 0 < ramp_s < duration_s - steady_window_s:
         raise EmulationError("closed loop: the ramp must end before the steady window")
     robot = EmulatedRobot(links=[link], stepper_unit=False)
@@ -135,6 +142,8 @@ def run_closed_loop(kind: str = "step", target: int = 20_000, *, ramp_s: float =
         robot.run_for(0.01)  # boot-up
         bus.send(co.encode_nmt(co.NmtCommand.START, node))
         _sdo_write(bus, clock, node, 0x2007, 0, 0, 2)  # no command time-out while enabling
+        for index, value in zip((0x2001, 0x2002, 0x2003), gains or (), strict=False):
+            _sdo_write(bus, clock, node, index, 0, value, 2 if index < 0x2003 else 1)
         for cw in (0x06, 0x07, 0x0F):
             _sdo_write(bus, clock, node, 0x6040, 0, cw, 2)
         _sdo_write(bus, clock, node, 0x2007, 0, 50, 2)

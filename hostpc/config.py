@@ -218,6 +218,8 @@ SCHEMA: dict[str, dict[str, Callable[[Any], Any]]] = {
         "heartbeat_timeout_s": real(gt=0.0, le=60.0),
         "command_timeout_ms": bounded_int(0, 65535),
         "tpdo_timeout_periods": real(gt=0.0, lt=1.0),
+        "wheel_gains": vector(3, bounded_int(0, 32767)),
+        "screw_gains": vector(3, bounded_int(0, 32767)),
         "arm_accel_steps_s2": bounded_int(100, 10_000_000),
         "arm_max_velocity_steps_s": bounded_int(1, 100_000),
         "arm_coordinated_velocity": boolean,

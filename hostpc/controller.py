@@ -16,7 +16,9 @@ Start-up (:meth:`MainController.start_up`)
 2. Configuration in pre-operational: joint boards' TPDO2 off (the loop needs only TPDO1's
    statusword and position; a decision that saves three frames a period, which matters on the
    serial lines and on CAN), command timeout 0x2007 = 0 while the drives are enabled one by one
-   (else the first would time out while the others are being enabled); the stepper unit's four
+   (else the first would time out while the others are being enabled), the servo gains
+   2001H-2003H (``wheel_gains``, ``screw_gains``: the z screw needs lower ones); the stepper
+   unit's four
    RPDOs event-driven (type 255: a set-point takes effect on reception, the timing
    :mod:`hostpc.motion` assumes for the arm), its axes' profile acceleration and deceleration.
 3. NMT start, the SYNC producer at Ts, heartbeat consumers on every node, CiA 402 enable of
@@ -86,6 +88,7 @@ __all__ = ["LoopSettings", "MainController", "RunResult", "ControllerFault",
 
 #: CANopen node IDs of the joint boards and what each drives.
 JOINT_NODES = {1: "left wheel", 2: "right wheel", 3: "z screw"}
+Z_NODE = 3
 STEPPER_NODE = 4
 ARM_AXES = 5
 
@@ -115,6 +118,8 @@ class LoopSettings:
     heartbeat_timeout_s: float = 0.35
     command_timeout_ms: int = 50
     tpdo_timeout_periods: float = 0.9
+    wheel_gains: tuple[int, int, int] = (20, 480, 4)   # Kp, Kd, shift of nodes 1 and 2
+    screw_gains: tuple[int, int, int] = (20, 480, 6)   # of node 3
     arm_accel_steps_s2: int = 40_000
     arm_max_velocity_steps_s: int = 1000
     arm_velocity_tolerance: float = 0.05
@@ -140,6 +145,12 @@ class LoopSettings:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
                 bad(name, f"must be an integer in {lo} .. {hi}")
+        for name in ("wheel_gains", "screw_gains"):
+            g = getattr(self, name)
+            if (not isinstance(g, (tuple, list)) or len(g) != 3
+                    or any(isinstance(x, bool) or not isinstance(x, int) for x in g)
+                    or not (0 <= g[0] <= 32767 and 0 <= g[1] <= 32767 and 0 <= g[2] <= 15)):
+                bad(name, "must be three integers Kp, Kd (0 .. 32767) and shift (0 .. 15)")
         for name in ("idle_poll", "arm_coordinated_velocity"):
             if not isinstance(getattr(self, name), bool):
                 bad(name, "must be True or False")
@@ -259,6 +270,9 @@ class MainController:
             m.write(node, 0x1801, tp2.cob_id | 0x80000000, 1)
             tp2.valid = False
             m.write(node, 0x2007, 0)
+            gains = lp.screw_gains if node == Z_NODE else lp.wheel_gains
+            for index, value in zip((0x2001, 0x2002, 0x2003), gains, strict=True):
+                m.write(node, index, value)
         m._reindex_tpdos()
         for n in range(1, 5):
             m.write(STEPPER_NODE, 0x1400 + n - 1, 255, 2)

@@ -39,8 +39,24 @@ def test_negative_ramp_follows_the_ramp():
     assert mid and all(-9_500 < v < -5_500 for v in mid)  # halfway up the ramp
 
 
+def test_the_z_screw_tracks_smoothly_with_the_hosts_gains():
+    """The z screw's reflected inertia is a tenth of a wheel's: with the wheels' gains its
+    loop limit-cycles at full voltage; the gains the host writes at start-up hold it."""
+    from hostpc.controller import LoopSettings
+
+    gains = LoopSettings().screw_gains
+    f = run_closed_loop("step", 5_000, duration_s=0.4, node=3, gains=gains).figures
+    assert f["overshoot_pct"] < 25
+    assert abs(f["steady_error_pct"]) < 0.5
+    assert f["steady_ripple"] < 0.1 * 5_000
+    wheels = run_closed_loop("step", 5_000, duration_s=0.4, node=3,
+                             gains=LoopSettings().wheel_gains).figures
+    assert wheels["steady_ripple"] > 10 * f["steady_ripple"]  # what the lower gains are for
+
+
 @pytest.mark.parametrize("kw", [{"kind": "jump"}, {"target": 0}, {"target": 10**6},
-                                {"duration_s": 0.1, "steady_window_s": 0.2}])
+                                {"duration_s": 0.1, "steady_window_s": 0.2},
+                                {"gains": (20, 480)}, {"gains": (20, 480, 16)}])
 def test_bad_arguments_are_named(kw):
     args = {"kind": "step", "target": 1000, **kw}
     with pytest.raises(EmulationError, match="closed loop"):
