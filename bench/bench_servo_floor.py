@@ -2,8 +2,9 @@
 in Operation enabled and no host traffic at all (no SYNC, no RPDO, no SDO) -- what the
 firmware's servo loop, the chip's peripherals and the motor plants cost on their own.
 
-The boards are brought up and enabled by a short :func:`firmware_emu.robot_bench.run`, then
-the robot runs ``SECONDS`` emulated seconds untouched.  Prints the wall and CPU seconds per
+The boards are brought up and enabled by a short :func:`firmware_emu.robot_bench.run` (with
+the servo gains the host's main controller writes), then the robot runs ``SECONDS``
+emulated seconds untouched.  Prints the wall and CPU seconds per
 emulated second and, per board, the states counted, the states executed (instruction by
 instruction) and the states skipped by idle-loop skipping.  Asserts nothing.
 
@@ -17,6 +18,7 @@ import time
 
 from firmware_emu import robot_bench
 from firmware_emu.robot import EmulatedRobot
+from hostpc.controller import LoopSettings
 
 
 def main() -> None:
@@ -29,7 +31,9 @@ def main() -> None:
     if args.seconds <= 0:
         ap.error(f"seconds must be > 0, got {args.seconds}")
     robot = EmulatedRobot(links=[args.link], stepper_unit=False)
-    robot_bench.run(0.3, link=args.link, robot=robot)  # enable, then run a little
+    loop = LoopSettings()
+    gains = {1: loop.wheel_gains, 2: loop.wheel_gains, 3: loop.screw_gains}
+    robot_bench.run(0.3, link=args.link, robot=robot, gains=gains)  # enable, run a little
     before = {n: (b.chip.states, b.chip.cpu.skipped_states) for n, b in robot.boards.items()}
     wall0, cpu0 = time.perf_counter(), time.process_time()
     robot.run_for(args.seconds)

@@ -90,7 +90,10 @@ def state_digest(robot: EmulatedRobot, received: list | None = None) -> str:
 
 
 def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: float = 0.01,
-        robot: EmulatedRobot | None = None) -> RobotBenchResult:
+        robot: EmulatedRobot | None = None,
+        gains: dict[int, tuple[int, int, int]] | None = None) -> RobotBenchResult:
+    """``gains``: per node, the servo's (Kp, Kd, shift) written to 2001H-2003H before the
+    drives are enabled (as the host's main controller does; default: the firmware's)."""
     robot = robot or EmulatedRobot(links=[link], stepper_unit=False)
     for board in robot.boards.values():
         board.chip.cpu.skip_idle_loops = skip
@@ -100,6 +103,9 @@ def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: fl
     bus.send(co.encode_nmt(co.NmtCommand.START, 0))
     for node in JOINT_NODES:
         _sdo_write(bus, clock, node, 0x2007, 0, 0, 2)  # no command time-out while enabling
+        for index, value in zip((0x2001, 0x2002, 0x2003), (gains or {}).get(node, ()),
+                                strict=False):
+            _sdo_write(bus, clock, node, index, 0, value, 2 if index < 0x2003 else 1)
         for cw in (0x06, 0x07, 0x0F):
             _sdo_write(bus, clock, node, 0x6040, 0, cw, 2)
     seg = robot.segment if link == "can" else None

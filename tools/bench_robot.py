@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Benchmark the robot: three joint boards with the joint firmware in Operation enabled, a
-SYNC + RPDO + TPDO exchange every 10 ms over a link, motors running; print emulated seconds
+SYNC + RPDO + TPDO exchange every 10 ms over a link, motors running, the servo gains the host
+writes (hostpc [main_loop] wheel_gains, screw_gains); print emulated seconds
 per wall second and per CPU second, with idle skipping on and off (the final state must be
 identical)."""
 
@@ -13,6 +14,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from firmware_emu import robot_bench  # noqa: E402
+from hostpc.controller import LoopSettings  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -23,9 +25,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--period-ms", type=float, default=10.0, help="the host's cycle")
     ap.add_argument("--no-off", action="store_true", help="skip the run with skipping off")
     args = ap.parse_args(argv)
-    runs = [robot_bench.run(args.seconds, True, args.link, args.period_ms / 1000)]
+    loop = LoopSettings()  # the servo gains the host's main controller writes
+    gains = {1: loop.wheel_gains, 2: loop.wheel_gains, 3: loop.screw_gains}
+    runs = [robot_bench.run(args.seconds, True, args.link, args.period_ms / 1000, gains=gains)]
     if not args.no_off:
-        runs.append(robot_bench.run(args.seconds, False, args.link, args.period_ms / 1000))
+        runs.append(robot_bench.run(args.seconds, False, args.link, args.period_ms / 1000,
+                                    gains=gains))
     print(f"link {args.link}, cycle {args.period_ms} ms, {runs[0].cycles} cycles, "
           f"{runs[0].tpdos} TPDOs received")
     print(f"{'skipping':9} {'x real time (wall)':>19} {'x real time (CPU)':>18} {'skipped':>8}")
