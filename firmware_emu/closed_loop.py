@@ -38,7 +38,7 @@ from bus import canopen as co
 
 from .errors import EmulationError
 from .robot import EmulatedRobot
-from .robot_bench import _sdo_write
+from .robot_bench import _sdo_write, _write_gains
 from .scheduler import PS_PER_S
 
 __all__ = ["ClosedLoopResult", "run_closed_loop"]
@@ -142,8 +142,8 @@ def run_closed_loop(kind: str = "step", target: int = 20_000, *, ramp_s: float =
         robot.run_for(0.01)  # boot-up
         bus.send(co.encode_nmt(co.NmtCommand.START, node))
         _sdo_write(bus, clock, node, 0x2007, 0, 0, 2)  # no command time-out while enabling
-        for index, value in zip((0x2001, 0x2002, 0x2003), gains or (), strict=False):
-            _sdo_write(bus, clock, node, index, 0, value, 2 if index < 0x2003 else 1)
+        if gains is not None:
+            _write_gains(bus, clock, node, gains)
         for cw in (0x06, 0x07, 0x0F):
             _sdo_write(bus, clock, node, 0x6040, 0, cw, 2)
         _sdo_write(bus, clock, node, 0x2007, 0, 50, 2)

@@ -74,6 +74,12 @@ def _sdo_write(bus, clock, node: int, index: int, sub: int, value: int, size: in
     raise RuntimeError(f"node {node}: no SDO answer to {index:04X}h")
 
 
+def _write_gains(bus, clock, node: int, gains: tuple[int, int, int]) -> None:
+    """The servo's Kp, Kd, shift to 2001H-2003H of ``node``, by SDO."""
+    for index, value, size in zip((0x2001, 0x2002, 0x2003), gains, (2, 2, 1), strict=True):
+        _sdo_write(bus, clock, node, index, 0, value, size)
+
+
 def state_digest(robot: EmulatedRobot, received: list | None = None) -> str:
     """SHA-256 over every board's register file, external memory, PC, PSW, INT_PENDING,
     state count and encoder count, its drive's state, the pending events, and ``received``."""
@@ -103,9 +109,8 @@ def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: fl
     bus.send(co.encode_nmt(co.NmtCommand.START, 0))
     for node in JOINT_NODES:
         _sdo_write(bus, clock, node, 0x2007, 0, 0, 2)  # no command time-out while enabling
-        for index, value in zip((0x2001, 0x2002, 0x2003), (gains or {}).get(node, ()),
-                                strict=False):
-            _sdo_write(bus, clock, node, index, 0, value, 2 if index < 0x2003 else 1)
+        if gains and node in gains:
+            _write_gains(bus, clock, node, gains[node])
         for cw in (0x06, 0x07, 0x0F):
             _sdo_write(bus, clock, node, 0x6040, 0, cw, 2)
     seg = robot.segment if link == "can" else None
