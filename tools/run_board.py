@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     print(f"{s.emulated_s:g} s emulated in {s.wall_s:.2f} s ({s.emulated_s / s.wall_s:.1f}x), "
-          f"{s.states} states")
+          f"{s.states} states, {s.instructions} instructions")
     causes = ", ".join(f"{cause} x{n}" for cause, n in s.resets["by_cause"].items())
     print(f"encoder {s.encoder_count}, motor {s.motor_speed_rad_s:.2f} rad/s, "
           f"resets {s.resets['count']}" + (f" ({causes})" if causes else ""))

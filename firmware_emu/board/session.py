@@ -22,6 +22,7 @@ class SessionSummary:
     emulated_s: float
     wall_s: float
     states: int
+    instructions: int  # executed by the chip (skipped idle-loop iterations included)
     resets: dict  # ResetLog.summary(): count, by_cause, first and last few (state, cause)
     encoder_count: int
     motor_speed_rad_s: float
@@ -66,7 +67,8 @@ class BoardSession:
         t = board.scheduler.now
         bridge = self.bridge
         return SessionSummary(done, clock() - wall0, board.chip.states,
-                              board.chip.resets.summary(), board.encoder.count(t),
+                              board.chip.cpu.instructions, board.chip.resets.summary(),
+                              board.encoder.count(t),
                               board.drive.motor_speed_rad_s(t),
                               bytes(bridge.sent) if bridge else b"",
                               bytes(bridge.received) if bridge else b"")

@@ -31,6 +31,7 @@ def test_session_with_loop_url_and_vcd(tmp_path):
     assert summary.serial_sent[:4] == b"abcd"
     assert summary.serial_received[:3] == b"abc"
     assert summary.states >= 40_000
+    assert summary.states // 45 < summary.instructions < summary.states // 4
     assert (tmp_path / "t.vcd").read_text().startswith("$timescale 1ps $end")
 
 
