@@ -43,6 +43,16 @@ def sdo_request(node: int) -> can.Message:
     return can.Message(arbitration_id=0x600 + node, data=UPLOAD_1000, is_extended_id=False)
 
 
+def await_sdo_answer(bus: can.BusABC, timeout_s: float, what: str) -> None:
+    """Receive until node 1's SDO response; a wait of ``timeout_s`` with nothing is an error."""
+    while True:
+        m = bus.recv(timeout_s)
+        if m is None:
+            raise RuntimeError(f"{what}: no SDO answer")
+        if m.arbitration_id == 0x581:
+            return
+
+
 def booted(link: str) -> tuple[EmulatedRobot, can.BusABC]:
     robot = EmulatedRobot(links=[link], stepper_unit=False)
     bus = robot.bus(link)
@@ -60,12 +70,7 @@ def sdo_round_trip(link: str, n: int) -> tuple[float, float]:
     for _ in range(n):
         t0, w0 = clock.now(), time.perf_counter()
         bus.send(sdo_request(1))
-        while True:
-            m = bus.recv(0.1)
-            if m is None:
-                raise RuntimeError(f"{link}: no SDO answer")
-            if m.arbitration_id == 0x581:
-                break
+        await_sdo_answer(bus, 0.1, link)
         emulated.append(clock.now() - t0)
         wall.append(time.perf_counter() - w0)
         bus.recv(0.002)  # a gap between transfers
@@ -108,12 +113,7 @@ def live_sdo_round_trip(link: str, n: int) -> tuple[float, float]:
                 pass
             w0 = time.perf_counter()
             client.send(sdo_request(1))
-            while True:
-                m = client.recv(1.0)
-                if m is None:
-                    raise RuntimeError(f"live {link}: no SDO answer")
-                if m.arbitration_id == 0x581:
-                    break
+            await_sdo_answer(client, 1.0, f"live {link}")
             wall.append(time.perf_counter() - w0)
             time.sleep(0.005)
     client.shutdown()

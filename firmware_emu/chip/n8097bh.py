@@ -216,8 +216,7 @@ class N8097BH:
         time_ps = self._owed
         if time_ps is not None:
             self._owed = None
-            self._run_to(time_ps, -((self._origin_ps - time_ps) * self._state_den
-                                    // self._state_num))
+            self._run_to(time_ps, self.clock.ps_to_states_ceil(time_ps))
 
     def _run_to(self, time_ps: int, target: int) -> None:
         run_until = self.cpu.run_until
