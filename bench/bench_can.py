@@ -20,16 +20,21 @@ from __future__ import annotations
 
 import argparse
 import struct
+import sys
 import time
 from collections import deque
+from pathlib import Path
 
 import can
 
-from bus.can_frame import CanFrame, worst_case_bits
-from bus.can_segment import CanNodeBase, CanSegment
-from bus.emulated_can import EmulatedCanBus
-from firmware_emu.board.i82527 import I82527
-from firmware_emu.scheduler import Scheduler
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bus.can_frame import CanFrame, worst_case_bits  # noqa: E402
+from bus.can_segment import CanNodeBase, CanSegment  # noqa: E402
+from bus.emulated_can import EmulatedCanBus  # noqa: E402
+from firmware_emu.board.i82527 import I82527  # noqa: E402
+from firmware_emu.scheduler import Scheduler  # noqa: E402
+from tools.cliargs import nonnegative_float, positive_int  # noqa: E402
 
 US = 1_000_000
 MS = 1_000_000_000
@@ -237,9 +242,9 @@ def bench_lookahead(seconds: float) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=5000)
-    ap.add_argument("--cycles", type=int, default=500)
-    ap.add_argument("--board-seconds", type=float, default=2.0,
+    ap.add_argument("--frames", type=positive_int, default=5000)
+    ap.add_argument("--cycles", type=positive_int, default=500)
+    ap.add_argument("--board-seconds", type=nonnegative_float, default=2.0,
                     help="emulated seconds of the three-board lookahead run (0: skip it)")
     args = ap.parse_args()
     n = args.frames

@@ -34,7 +34,6 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 import can  # noqa: E402
 
 from bus.can_segment import CanSegment  # noqa: E402
@@ -44,6 +43,7 @@ from firmware_emu.firmware import build_joint_firmware  # noqa: E402
 from firmware_emu.firmware.can_link import host_can_bus  # noqa: E402
 from firmware_emu.plant import RobotPlant  # noqa: E402
 from firmware_emu.scheduler import PS_PER_MS, PS_PER_S, PS_PER_US, Scheduler  # noqa: E402
+from tools.cliargs import positive_int  # noqa: E402
 
 clock = time.process_time
 ROOT = Path(__file__).resolve().parents[1]
@@ -379,9 +379,9 @@ def bench_share(args):
 def main():
     global clock
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cycles", type=int, default=100)
-    ap.add_argument("--repeat", type=int, default=2)
-    ap.add_argument("--storm", type=int, default=60, help="storm rounds (7 frames each)")
+    ap.add_argument("--cycles", type=positive_int, default=100)
+    ap.add_argument("--repeat", type=positive_int, default=2)
+    ap.add_argument("--storm", type=positive_int, default=60, help="storm rounds (7 frames each)")
     ap.add_argument("--timer", choices=("cpu", "wall"), default="cpu")
     args = ap.parse_args()
     if args.timer == "wall":

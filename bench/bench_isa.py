@@ -38,13 +38,13 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 import can  # noqa: E402
 
 from bus.framing import encode  # noqa: E402
 from bus.isa import IsaLink  # noqa: E402
-from bus.isa_config import load_isa_config  # noqa: E402
+from bus.isa_config import IsaConfigError, load_isa_config  # noqa: E402
 from firmware_emu.board import paper_robot_boards  # noqa: E402
+from tools.cliargs import positive_float, positive_int  # noqa: E402
 
 FIRMWARE = Path(__file__).with_name("isa_loopback.a96")
 US = 1_000_000  # ps
@@ -362,14 +362,20 @@ def product(poll_us: float, repeat: int, cycles: int) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cycles", type=int, default=50, help="10 ms cycles per run")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per figure (best is shown)")
-    ap.add_argument("--poll-us", type=float, default=20.0, help="driver poll interval, us")
+    ap.add_argument("--cycles", type=positive_int, default=50, help="10 ms cycles per run")
+    ap.add_argument("--repeat", type=positive_int, default=3,
+                    help="runs per figure (best is shown)")
+    ap.add_argument("--poll-us", type=positive_float, default=20.0,
+                    help="driver poll interval, us")
     ap.add_argument("--no-joint", action="store_true",
                     help="skip the product cycle with the joint firmware")
     ap.add_argument("--timer", choices=("cpu", "wall"), default="cpu",
                     help="measure this process's CPU time (default) or wall-clock time")
     args = ap.parse_args(argv)
+    try:  # a poll interval the driver's config refuses: one line, not a traceback
+        load_isa_config(overrides={"driver": {"poll_interval_us": args.poll_us}})
+    except IsaConfigError as exc:
+        ap.error(str(exc))
     global clock
     clock = time.process_time if args.timer == "cpu" else time.perf_counter
     print(f"timer: {'process CPU time' if args.timer == 'cpu' else 'wall clock'}, best of "

@@ -30,11 +30,11 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 import can  # noqa: E402
 
 from firmware_emu import robot_bench  # noqa: E402
 from firmware_emu.robot import EmulatedRobot  # noqa: E402
+from tools.cliargs import positive_float, positive_int  # noqa: E402
 
 UPLOAD_1000 = bytes([0x40, 0x00, 0x10, 0, 0, 0, 0, 0])
 
@@ -124,11 +124,11 @@ def live_sdo_round_trip(link: str, n: int) -> tuple[float, float]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--links", default="isa,can,serial", help="comma-separated links")
-    ap.add_argument("--seconds", type=float, default=0.5,
+    ap.add_argument("--seconds", type=positive_float, default=0.5,
                     help="emulated seconds of the sustained SDO stream")
-    ap.add_argument("--cycle-seconds", type=float, default=2.0,
+    ap.add_argument("--cycle-seconds", type=positive_float, default=2.0,
                     help="emulated seconds of the 10 ms cycle (real-time factor, bus load)")
-    ap.add_argument("--sdo", type=int, default=20, help="SDO round trips to average")
+    ap.add_argument("--sdo", type=positive_int, default=20, help="SDO round trips to average")
     ap.add_argument("--live", action="store_true",
                     help="also the SDO round trip seen by a client of the robot served live")
     args = ap.parse_args(argv)

@@ -18,10 +18,10 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 from hostpc.config import load_config  # noqa: E402
 from hostpc.motion import MotionController  # noqa: E402
 from hostpc.planner import plan_from_config  # noqa: E402
+from tools.cliargs import positive_int  # noqa: E402
 
 
 def run_once(plan, timeline, cfg):
@@ -81,7 +81,7 @@ def time_pieces(mc, n):
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeat", type=int, default=3, help="timed runs (best is kept)")
+    ap.add_argument("--repeat", type=positive_int, default=3, help="timed runs (best is kept)")
     args = ap.parse_args(argv)
     cfg = load_config()
     plan, timeline = plan_from_config(cfg)

@@ -16,9 +16,13 @@ Run:  .venv/bin/python bench/bench_plant.py [--grid-us N]
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-from firmware_emu.plant import RobotPlant, load_config
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from firmware_emu.plant import RobotPlant, load_config  # noqa: E402
+from tools.cliargs import positive_int  # noqa: E402
 
 MS = 1_000_000_000  # ps
 
@@ -62,8 +66,10 @@ def base(p: RobotPlant, n_ms: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--grid-us", type=int, default=None, help="override solver.grid_step_ps")
-    ap.add_argument("--ms", type=int, default=2000, help="emulated milliseconds per scenario")
+    ap.add_argument("--grid-us", type=positive_int, default=None,
+                    help="override solver.grid_step_ps")
+    ap.add_argument("--ms", type=positive_int, default=2000,
+                    help="emulated milliseconds per scenario")
     args = ap.parse_args()
     grid = _plant(args.grid_us).left.grid_step_ps
     print(f"grid step {grid / 1e6:g} us, {args.ms} emulated ms per scenario")

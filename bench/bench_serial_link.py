@@ -35,7 +35,6 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 import can  # noqa: E402
 
 from bus.serial_framing import encode_frame  # noqa: E402
@@ -45,6 +44,7 @@ from firmware_emu.chip import regs  # noqa: E402
 from firmware_emu.firmware import build_joint_firmware  # noqa: E402
 from firmware_emu.mcs96 import facts  # noqa: E402
 from firmware_emu.plant import RobotPlant  # noqa: E402
+from tools.cliargs import positive_int  # noqa: E402
 
 PS_PER_S = 1_000_000_000_000
 PS_PER_MS = 1_000_000_000
@@ -263,8 +263,8 @@ def bench_storm() -> None:
 def main() -> None:
     global clock
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--cycles", type=int, default=200)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--cycles", type=positive_int, default=200)
+    ap.add_argument("--repeat", type=positive_int, default=3)
     ap.add_argument("--timer", choices=("cpu", "wall"), default="cpu")
     args = ap.parse_args()
     if args.timer == "wall":

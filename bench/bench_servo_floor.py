@@ -14,22 +14,24 @@ Run:  .venv/bin/python bench/bench_servo_floor.py [SECONDS]   (default 1.0)
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
-from firmware_emu import robot_bench
-from firmware_emu.robot import EmulatedRobot
-from hostpc.controller import LoopSettings
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from firmware_emu import robot_bench  # noqa: E402
+from firmware_emu.robot import EmulatedRobot  # noqa: E402
+from hostpc.controller import LoopSettings  # noqa: E402
+from tools.cliargs import positive_float  # noqa: E402
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("seconds", nargs="?", type=float, default=1.0,
+    ap.add_argument("seconds", nargs="?", type=positive_float, default=1.0,
                     help="emulated seconds to run untouched (default 1.0)")
     ap.add_argument("--link", default="isa", choices=("isa", "can", "serial"),
                     help="host link the boards are enabled over (default isa)")
     args = ap.parse_args()
-    if args.seconds <= 0:
-        ap.error(f"seconds must be > 0, got {args.seconds}")
     robot = EmulatedRobot(links=[args.link], stepper_unit=False)
     loop = LoopSettings()
     gains = {1: loop.wheel_gains, 2: loop.wheel_gains, 3: loop.screw_gains}

@@ -25,12 +25,12 @@ from pathlib import Path
 import can
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-
 from bus import canopen as co  # noqa: E402
 from firmware_emu.plant import RobotPlant  # noqa: E402
 from firmware_emu.scheduler import Scheduler  # noqa: E402
 from firmware_emu.stepper_ramp import RampParams, interval_ps, move_from_rest  # noqa: E402
 from firmware_emu.stepper_unit import DEFAULT_EDS, StepperUnit  # noqa: E402
+from tools.cliargs import positive_float  # noqa: E402
 
 MS = 1_000_000_000
 NODE = 4
@@ -146,7 +146,8 @@ def sdo_round_trips(n: int = 2000) -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=20.0, help="emulated seconds per scenario")
+    ap.add_argument("--seconds", type=positive_float, default=20.0,
+                    help="emulated seconds per scenario")
     a = ap.parse_args()
     rt, us, frames = unit_cycle(a.seconds)
     print(f"unit-cycle   : {rt:7.1f} x real time, {us:6.0f} us wall per 10 ms cycle "

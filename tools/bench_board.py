@@ -11,13 +11,13 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 from firmware_emu.board import bench  # noqa: E402
+from tools.cliargs import positive_float  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=5.0, help="emulated seconds per run")
+    ap.add_argument("--seconds", type=positive_float, default=5.0, help="emulated seconds per run")
     ap.add_argument("--observe", action="store_true",
                     help="also run with listeners on the counter, the PWM and the bridge pins")
     args = ap.parse_args(argv)

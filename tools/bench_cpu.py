@@ -9,14 +9,16 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 from firmware_emu.mcs96 import bench  # noqa: E402
+from tools.cliargs import positive_int  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--states", type=int, default=8_000_000, help="emulated states per loop")
-    ap.add_argument("--repeat", type=int, default=3, help="timed runs per loop (best is kept)")
+    ap.add_argument("--states", type=positive_int, default=8_000_000,
+                    help="emulated states per loop")
+    ap.add_argument("--repeat", type=positive_int, default=3,
+                    help="timed runs per loop (best is kept)")
     args = ap.parse_args(argv)
     print(f"{'loop':6} {'M instr/s':>10} {'M states/s':>11} {'x real time':>12} "
           f"{'states/instr':>13}")

@@ -12,17 +12,17 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 from firmware_emu import robot_bench  # noqa: E402
 from hostpc.controller import LoopSettings  # noqa: E402
+from tools.cliargs import positive_float  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=3.0, help="emulated seconds per run")
+    ap.add_argument("--seconds", type=positive_float, default=3.0, help="emulated seconds per run")
     ap.add_argument("--link", default="isa", choices=("isa", "can", "serial"),
                     help="the host's link")
-    ap.add_argument("--period-ms", type=float, default=10.0, help="the host's cycle")
+    ap.add_argument("--period-ms", type=positive_float, default=10.0, help="the host's cycle")
     ap.add_argument("--no-off", action="store_true", help="skip the run with skipping off")
     args = ap.parse_args(argv)
     loop = LoopSettings()  # the servo gains the host's main controller writes

@@ -13,11 +13,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-
 from firmware_emu.asm import AsmError, assemble_file  # noqa: E402
 from firmware_emu.errors import EmulationError  # noqa: E402
 from firmware_emu.mcs96 import Cpu  # noqa: E402
 from firmware_emu.mcs96.trace import trace  # noqa: E402
+from tools.cliargs import positive_int  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -25,7 +25,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("source", nargs="?", default=str(ROOT / "examples" / "demo.a96"))
     ap.add_argument("--start", default="START", help="entry label (default START)")
     ap.add_argument("--stop", default="IDLE", help="label at which to stop (default IDLE)")
-    ap.add_argument("--max-steps", type=int, default=200)
+    ap.add_argument("--max-steps", type=positive_int, default=200)
     args = ap.parse_args(argv)
     try:
         program = assemble_file(args.source)

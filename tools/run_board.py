@@ -13,9 +13,9 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
 from firmware_emu.board.session import BoardSession  # noqa: E402
 from firmware_emu.errors import EmulationError  # noqa: E402
+from tools.cliargs import positive_float  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -23,7 +23,7 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog="\n".join(__doc__.splitlines()[2:]))
     ap.add_argument("firmware", type=Path, help="ASM-96 source (.a96) or Intel HEX (.hex)")
-    ap.add_argument("--seconds", type=float, default=1.0, help="emulated seconds to run")
+    ap.add_argument("--seconds", type=positive_float, default=1.0, help="emulated seconds to run")
     ap.add_argument("--board", help="board TOML overriding firmware_emu/board/joint_board.toml")
     ap.add_argument("--pty", action="store_true", help="bridge the serial port to a new pty")
     ap.add_argument("--url", help="bridge the serial port to a pyserial URL (loop://, ...)")

@@ -9,7 +9,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from intelhex import IntelHex
+from intelhex import HexReaderError, IntelHex
 
 
 @dataclass(frozen=True)
@@ -97,8 +97,22 @@ class Program:
 
 
 def read_hex(path: str | Path) -> list[tuple[int, bytes]]:
-    """The contiguous blocks of an Intel HEX file, in address order."""
-    ih = IntelHex(str(path))
+    """The contiguous blocks of an Intel HEX file, in address order.
+
+    A file that is not text (a raw binary image, say) raises ``intelhex``'s
+    ``HexReaderError`` naming the offending byte, like every other malformed HEX file."""
+    try:
+        ih = IntelHex(str(path))
+    except UnicodeDecodeError as exc:
+        # (the exception's offset is within the chunk the text layer decoded: find the file's)
+        data = Path(path).read_bytes()
+        try:
+            data.decode(exc.encoding)
+            at = exc.start
+        except UnicodeDecodeError as whole:
+            at = whole.start
+        raise HexReaderError(msg=f"not an Intel HEX text file: byte {data[at]:02X}H at offset "
+                                 f"{at} is not {exc.encoding} text") from None
     return [(start, ih.gets(start, end - start)) for start, end in ih.segments()]
 
 

@@ -1,6 +1,7 @@
 """Program: image, symbols, listing, Intel HEX, and running the result on the CPU."""
 
-from intelhex import IntelHex
+import pytest
+from intelhex import IntelHex, IntelHexError
 
 from firmware_emu.asm import assemble, read_hex, write_hex
 from firmware_emu.mcs96 import Cpu
@@ -130,3 +131,14 @@ def test_write_hex_and_read_hex_keep_separate_blocks(tmp_path):
     blocks = [(0x0000, b"\x01\x02"), (0x2080, bytes(range(40))), (0xFFFF, b"\xaa")]
     write_hex(tmp_path / "b.hex", blocks)
     assert read_hex(tmp_path / "b.hex") == blocks
+
+
+def test_read_hex_of_a_binary_file_names_the_byte_and_its_offset_in_the_file(tmp_path):
+    good = tmp_path / "good.hex"
+    write_hex(good, [(0, bytes(range(256)) * 100)])  # longer than one decoded chunk
+    text = good.read_bytes()
+    cut = text.index(b"\n", 50_000) + 1
+    bad = tmp_path / "bad.hex"
+    bad.write_bytes(text[:cut] + b"\xc3\x28" + text[cut:])
+    with pytest.raises(IntelHexError, match=f"byte C3H at offset {cut} is not"):
+        read_hex(bad)

@@ -98,3 +98,10 @@ def test_dis96_bad_file_is_a_clean_error(tmp_path):
     assert r.returncode == 1
     assert r.stderr.startswith("dis96: error: cannot read junk.hex")
     assert "Traceback" not in r.stderr
+
+
+def test_dis96_given_a_binary_image_names_the_first_byte_that_is_not_text(tmp_path):
+    (tmp_path / "image.bin").write_bytes(b":0400\n" + bytes([0xFF, 0xFE, 0x00]))
+    r = run("dis96.py", "image.bin", cwd=tmp_path)
+    assert r.returncode == 1 and "Traceback" not in r.stderr
+    assert "not an Intel HEX text file: byte FFH at offset 6" in r.stderr

@@ -83,3 +83,10 @@ def test_an_odd_word_address_reaches_the_board_user_with_its_location():
         JointBoard().load_firmware("        CSEG AT 2080H\n        LD 30H, 1C01H\n")
     assert str(info.value).startswith("<joint firmware>:2:17: error: word operand at odd "
                                       "address 1C01H: the chip ignores bit 0")
+
+
+def test_a_binary_image_given_as_a_hex_file_is_a_clear_error(tmp_path):
+    bad = tmp_path / "image.hex"
+    bad.write_bytes(bytes(range(0x80, 0x100)))
+    with pytest.raises(FirmwareError, match="not an Intel HEX text file: byte 80H at offset 0"):
+        JointBoard().load_firmware(bad)
