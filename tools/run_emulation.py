@@ -12,7 +12,6 @@ Thin: parses the options and calls experiment.run_experiment.
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -20,16 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from experiment import ExperimentError, RunOptions, run_experiment  # noqa: E402
 from hostpc.config import ConfigError, parse_override  # noqa: E402
-
-
-def _float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return v
+from tools.cliargs import finite_float, nonnegative_int  # noqa: E402
 
 
 def _gains(text: str) -> tuple[float, ...]:
@@ -37,17 +27,7 @@ def _gains(text: str) -> tuple[float, ...]:
     if len(parts) != 4:
         raise argparse.ArgumentTypeError(f"{text!r}: give four gains k_x,k_y,k_phi,k_z "
                                           "(e.g. 2,100,2,2)")
-    return tuple(_float(p) for p in parts)
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: the seed must be >= 0")
-    return v
+    return tuple(finite_float(p) for p in parts)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,20 +40,21 @@ def parse_args(argv):
     ap.add_argument("--link", default="isa", choices=("isa", "can", "serial"),
                     help="the host's link to the boards (default isa; serial: the boards' "
                          "serial lines, the stepper unit over ISA)")
-    ap.add_argument("--cn-star", type=_float, help="C.N.* of the task distribution "
+    ap.add_argument("--cn-star", type=finite_float, help="C.N.* of the task distribution "
                     "(default distribution.cn_star = 1.37)")
-    ap.add_argument("--ts", type=_float, metavar="SECONDS",
+    ap.add_argument("--ts", type=finite_float, metavar="SECONDS",
                     help="the control period Ts in seconds (default 0.01)")
     ap.add_argument("--gains", type=_gains, metavar="KX,KY,KPHI,KZ",
                     help="base tracking gains (default 2,100,2,2)")
-    ap.add_argument("--seed", type=_seed, default=0, help="random seed (recorded; default 0)")
-    ap.add_argument("--wheel-friction", type=_float, default=1.0, metavar="FACTOR",
+    ap.add_argument("--seed", type=nonnegative_int, default=0,
+                    help="random seed (recorded; default 0)")
+    ap.add_argument("--wheel-friction", type=finite_float, default=1.0, metavar="FACTOR",
                     help="disturbance: factor on the wheels' rolling resistance (default 1)")
-    ap.add_argument("--slip", type=_float, default=0.0, metavar="RATIO",
+    ap.add_argument("--slip", type=finite_float, default=0.0, metavar="RATIO",
                     help="disturbance: longitudinal wheel slip ratio, 0 .. 0.5 (default 0)")
     ap.add_argument("--no-correction", action="store_true",
                     help="turn the trajectory correction (re-solved arm IK) off")
-    ap.add_argument("--max-time", type=_float, metavar="SECONDS",
+    ap.add_argument("--max-time", type=finite_float, metavar="SECONDS",
                     help="stop after this many emulated seconds of the task")
     ap.add_argument("--out", type=Path, help="run folder (default runs/<timestamp>/)")
     ap.add_argument("-c", "--config", type=Path, help="TOML with overrides of "
