@@ -44,6 +44,12 @@ class RobotBenchResult:
     can_bits: int = 0
     can_busy_ps: int = 0
     can_bit_time_ps: int = 0
+    #: per node, over the cycles: (interrupt entries, entries into the core: run slices and
+    #: interrupt entries); see ``Cpu.interrupts``, ``Cpu.run_slices``
+    entries: dict | None = None
+    #: per node, over the cycles (with ``count_exits``): (SFR accesses, external device
+    #: accesses) -- the calls out of the core into Python (``Cpu.count_exits``); else None
+    exits: dict | None = None
 
     @property
     def can_bus_load(self) -> float:
@@ -97,9 +103,12 @@ def state_digest(robot: EmulatedRobot, received: list | None = None) -> str:
 
 def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: float = 0.01,
         robot: EmulatedRobot | None = None,
-        gains: dict[int, tuple[int, int, int]] | None = None) -> RobotBenchResult:
+        gains: dict[int, tuple[int, int, int]] | None = None,
+        count_exits: bool = False) -> RobotBenchResult:
     """``gains``: per node, the servo's (Kp, Kd, shift) written to 2001H-2003H before the
-    drives are enabled (as the host's main controller does; default: the firmware's)."""
+    drives are enabled (as the host's main controller does; default: the firmware's).
+    ``count_exits``: count each core's accesses to the SFR window and to external devices over
+    the cycles (slower: time such a run for its counts, not for its speed)."""
     robot = robot or EmulatedRobot(links=[link], stepper_unit=False)
     for board in robot.boards.values():
         board.chip.cpu.skip_idle_loops = skip
@@ -117,6 +126,9 @@ def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: fl
     seg0 = (seg.frames, seg.bits, seg.busy_ps) if seg is not None else (0, 0, 0)
     i0 = {n: b.chip.cpu.instructions for n, b in robot.boards.items()}
     k0 = {n: b.chip.cpu.skipped_instructions for n, b in robot.boards.items()}
+    e0 = {n: (b.chip.cpu.interrupts, b.chip.cpu.run_slices) for n, b in robot.boards.items()}
+    counters = ({n: b.chip.cpu.count_exits() for n, b in robot.boards.items()}
+                if count_exits else None)
     wall0 = time.perf_counter()
     cpu0 = time.process_time()
     t0 = clock.now()
@@ -146,6 +158,13 @@ def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: fl
         cycles += 1
     wall = time.perf_counter() - wall0
     cpu = time.process_time() - cpu0
+    exits = None
+    if counters is not None:
+        for c in counters.values():
+            c.stop()
+        exits = {n: (c.sfr, c.external) for n, c in counters.items()}
+    entries = {n: (b.chip.cpu.interrupts - e0[n][0], b.chip.cpu.run_slices - e0[n][1])
+               for n, b in robot.boards.items()}
     emulated = clock.now() - t0
     final = tuple((b.chip.states, b.encoder.count(robot.scheduler.now))
                   for b in robot.boards.values())
@@ -158,4 +177,4 @@ def run(seconds: float = 2.0, skip: bool = True, link: str = "isa", period_s: fl
     can_stats = ((seg.frames - seg0[0], seg.bits - seg0[1], seg.busy_ps - seg0[2],
                   seg.bit_time_ps) if seg is not None else (0, 0, 0, 0))
     return RobotBenchResult(link, skip, emulated, wall, cpu, cycles, tpdos, instr, skipped,
-                            final, digest, *can_stats)
+                            final, digest, *can_stats, entries=entries, exits=exits)

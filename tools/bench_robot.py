@@ -24,6 +24,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="the host's link")
     ap.add_argument("--period-ms", type=positive_float, default=10.0, help="the host's cycle")
     ap.add_argument("--no-off", action="store_true", help="skip the run with skipping off")
+    ap.add_argument("--exits", action="store_true",
+                    help="one more run (untimed) counting each core's accesses to the SFR "
+                         "window and to external devices: the calls out of the core")
     args = ap.parse_args(argv)
     loop = LoopSettings()  # the servo gains the host's main controller writes
     gains = {1: loop.wheel_gains, 2: loop.wheel_gains, 3: loop.screw_gains}
@@ -45,6 +48,25 @@ def main(argv: list[str] | None = None) -> int:
                                            for n, (i, k) in r.instructions.items()))
     print(f"instructions the emulator ran: {ran / r.cpu_s / 1e6:.2f} M per CPU second "
           "(peripherals, plant and host included)")
+    print("entries into the core per emulated second, per board (run slices and interrupt "
+          "entries; of which interrupts): " + ", ".join(
+              f"node {n} {s / r.emulated_s / 1e3:.1f} k ({i / r.emulated_s / 1e3:.1f} k)"
+              for n, (i, s) in r.entries.items()))
+    if args.exits:
+        counted = robot_bench.run(args.seconds, True, args.link, args.period_ms / 1000,
+                                  gains=gains, count_exits=True)
+        per_k = 1e3 * counted.emulated_s
+        parts = []
+        for (n, (sfr, ext)), (i, k) in zip(counted.exits.items(), counted.instructions.values(),
+                                           strict=True):
+            calls = sfr + ext + counted.entries[n][1]
+            parts.append(f"node {n} {(sfr + ext) / per_k:.1f} k ({sfr / per_k:.1f} + "
+                         f"{ext / per_k:.1f} k), {(i - k) / calls:.1f}")
+        print("calls out of the core per emulated second, per board (SFR window + external "
+              "devices), and instructions run per such call or entry: " + ", ".join(parts))
+        if counted.digest != r.digest:
+            print("the counted run's final state differs from the timed run's")
+            return 1
     print(f"final state digest: {runs[0].digest[:16]}")
     if len(runs) == 2:
         same = runs[0].digest == runs[1].digest

@@ -257,6 +257,45 @@ class PlainSfrs:
         return True  # only the CPU writes plain storage
 
 
+class ExitCounter:
+    """Counts of the accesses that leave the core (see :meth:`Cpu.count_exits`)."""
+
+    _SFR = ("sfr_read8", "sfr_read16", "sfr_write8", "sfr_write16")
+    _EXT = ("bus_read8", "bus_read16", "bus_write8", "bus_write16")
+
+    def __init__(self, env: dict):
+        self._env = env
+        self._saved = {name: env[name] for name in self._SFR + self._EXT}
+        #: per access function name, per address: the number of calls
+        self.counts: dict[str, dict[int, int]] = {name: {} for name in self._saved}
+        for name, fn in self._saved.items():
+            env[name] = self._counting(fn, self.counts[name])
+
+    @staticmethod
+    def _counting(fn, per_addr: dict[int, int]):
+        def counted(addr, *rest):
+            per_addr[addr] = per_addr.get(addr, 0) + 1
+            return fn(addr, *rest)
+        return counted
+
+    @property
+    def sfr(self) -> int:
+        """Reads and writes of the SFR window (INT_MASK and INT_PENDING, which the core holds,
+        are not counted)."""
+        return sum(sum(self.counts[n].values()) for n in self._SFR)
+
+    @property
+    def external(self) -> int:
+        """Reads and writes of external memory other than plain RAM and ROM."""
+        return sum(sum(self.counts[n].values()) for n in self._EXT)
+
+    def stop(self) -> None:
+        """Put the uncounted access functions back (those still counting)."""
+        for name, fn in self._saved.items():
+            if getattr(self._env[name], "__name__", "") == "counted":
+                self._env[name] = fn
+
+
 class Cpu:
     """An 8X9XBH CPU.
 
@@ -430,6 +469,25 @@ class Cpu:
         real chip executes them); interrupt entries are not instructions.  A statistic: like
         ``states`` it runs on across resets."""
         return self._cells["icount"].cell_contents
+
+    @property
+    def interrupts(self) -> int:
+        """Interrupt entries so far (a statistic; runs on across resets)."""
+        return self._cells["nirq"].cell_contents
+
+    @property
+    def run_slices(self) -> int:
+        """Entries into the core so far: calls of :meth:`run_until` and :meth:`step`, and
+        interrupt entries (a statistic; runs on across resets)."""
+        return self._cells["slice"].cell_contents
+
+    def count_exits(self) -> ExitCounter:
+        """Start counting the accesses this CPU's instructions make outside the core: the SFR
+        window (the chip's peripherals) and external memory that is not plain RAM or ROM
+        (devices, unmapped space).  Each is a call out of the instruction into Python.  For
+        profiling: counting slows the core.  Stop with :meth:`ExitCounter.stop`; a later
+        :meth:`attach_sfr` ends the counting of SFR accesses."""
+        return ExitCounter(self._env)
 
     @property
     def skipped_states(self) -> int:
