@@ -20,20 +20,6 @@ def finite_float(text: str) -> float:
     return v
 
 
-def positive_float(text: str) -> float:
-    v = finite_float(text)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be > 0")
-    return v
-
-
-def nonnegative_float(text: str) -> float:
-    v = finite_float(text)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 0")
-    return v
-
-
 def integer(text: str) -> int:
     try:
         return int(text, 0)
@@ -41,15 +27,18 @@ def integer(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
 
 
-def positive_int(text: str) -> int:
-    v = integer(text)
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 1")
-    return v
+def _bounded(parse, ok, rule: str, name: str):
+    """``parse``, then refuse a value for which ``ok(value)`` is false: "must be <rule>"."""
+    def check(text: str):
+        v = parse(text)
+        if not ok(v):
+            raise argparse.ArgumentTypeError(f"{text!r}: must be {rule}")
+        return v
+    check.__name__ = check.__qualname__ = name
+    return check
 
 
-def nonnegative_int(text: str) -> int:
-    v = integer(text)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 0")
-    return v
+positive_float = _bounded(finite_float, lambda v: v > 0, "> 0", "positive_float")
+nonnegative_float = _bounded(finite_float, lambda v: v >= 0, ">= 0", "nonnegative_float")
+positive_int = _bounded(integer, lambda v: v >= 1, ">= 1", "positive_int")
+nonnegative_int = _bounded(integer, lambda v: v >= 0, ">= 0", "nonnegative_int")
