@@ -322,19 +322,18 @@ SDO:            CMPB    FDLC, #8
 SD1:            LDBZE   MB, NODEID
                 ADD     TCOB, MB, #580H
                 LDB     TDLC, #8
-                LDB     MA, FD
-                LDB     MB, MA
-                ANDB    MB, #0E0H
-                CMPB    MB, #20H
+                LDB     MB, FD                  ; the command specifier: bits 7-5 (CiA 301:
+                ANDB    MB, #0E0H               ; the request's other bits of an upload
+                CMPB    MB, #20H                ; initiate or an abort are not used)
                 JNE     SD2
                 BR      SDODL                   ; download initiate
-SD2:            CMPB    MA, #40H
+SD2:            CMPB    MB, #40H
                 JNE     SD3
                 BR      SDOUL                   ; upload initiate
 SD3:            CMPB    MB, #60H
                 JNE     SD4
                 BR      SDOULS                  ; upload segment
-SD4:            CMPB    MA, #80H
+SD4:            CMPB    MB, #80H                ; an abort (never answered)
                 JNE     SD5
                 LDB     MA, #0                  ; the client aborted: forget the transfer
                 STB     MA, SDOST

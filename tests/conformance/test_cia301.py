@@ -182,6 +182,21 @@ def test_bad_command_specifiers_block_transfers_and_stray_segments_abort(client)
     assert not client.take(lambda m: m.arbitration_id == 0x581)
 
 
+def test_the_command_specifier_is_bits_7_to_5_and_an_abort_is_never_answered(client):
+    # an upload initiate with its unused bits set is an upload initiate
+    r = client.sdo_raw(1, bytes([0x5F, 0x00, 0x10, 0, 0xAA, 0xBB, 0xCC, 0xDD]))
+    assert r == bytes([0x43, 0x00, 0x10, 0]) + (0x00020192).to_bytes(4, "little")
+    # an abort, whatever its unused bits, ends the transfer in progress and gets no answer
+    for first in (0x80, 0x8B, 0x9F):
+        r = client.sdo_raw(1, bytes([0x40, 0x08, 0x10, 0, 0, 0, 0, 0]))  # segmented upload
+        assert r[0] == 0x41
+        client.send(0x601, bytes([first, 0x08, 0x10, 0, 0, 0, 0, 0x08]))
+        client.settle(5)
+        assert not client.take(lambda m: m.arbitration_id == 0x581), hex(first)
+        r = client.sdo_raw(1, bytes([0x60, 0, 0, 0, 0, 0, 0, 0]))  # no transfer any more
+        assert r[0] == 0x80 and struct.unpack_from("<I", r, 4)[0] == 0x05040001, hex(first)
+
+
 def test_segmented_upload_toggle_error_and_time_out(client):
     r = client.sdo_raw(1, bytes([0x40, 0x08, 0x10, 0, 0, 0, 0, 0]))
     assert r[0] == 0x41 and struct.unpack_from("<I", r, 4)[0] == 28

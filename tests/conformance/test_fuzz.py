@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import can
 import pytest
-from hypothesis import HealthCheck, Phase, assume, event, given, settings
+from hypothesis import HealthCheck, Phase, assume, event, example, given, settings
 from hypothesis import strategies as st
 
 from bus import framing
@@ -27,6 +27,7 @@ from firmware_emu.robot import EmulatedRobot
 from tests.firmware.test_od_agrees_with_eds import firmware_table
 
 from .client import Client
+from .test_cia402 import FAULT, state_of
 
 NODE = 1
 #: objects that change by themselves (worst-case figures kept by the tick)
@@ -196,6 +197,7 @@ def _node_frames():
 
 @FUZZ
 @given(frames=_node_frames())
+@example(frames=[(0x600 + NODE, b"", False), (0x600 + NODE, b"", False)])  # (CAN: an overrun)
 def test_random_frames_at_a_node(rig, frames):
     link, robot, client = rig
     frames = [f for f in frames if not changes_node(*f)]
@@ -208,15 +210,38 @@ def test_random_frames_at_a_node(rig, frames):
         except can.CanOperationError:  # documented: a frame the link cannot carry (the
             event("refused by the host's link")  # mailbox's RTR frames have DLC 0)
             assert link == "isa" and rtr and data
-    # every answer must be in before the check's own SDO request (a serial frame of 8 data
-    # bytes is 18 bytes = 3.8 ms of line time each way)
-    client.settle(3 + (8 * len(frames) if link == "serial" else 0))
+    # every answer must be in before the check's own SDO request: a board parses its frames
+    # one by one in its main loop (about 0.7 ms for a frame of 8 data bytes, so six of them
+    # take 4 ms before the answer to the last one goes out), and a serial frame of 8 data
+    # bytes is 18 bytes = 3.8 ms of line time each way
+    client.settle(3 + (8 if link == "serial" else 1) * len(frames))
     still_answers(client)
-    client.take()
+    overran = sorted({m.arbitration_id - 0x80 for m in client.take()
+                      if 0x81 <= m.arbitration_id <= 0xFF and bytes(m.data[:2]) == b"\x10\x81"})
+    if overran:
+        after = snapshots(robot)
+        for node in overran:
+            _check_overrun_and_recover(client, node, before[node], after[node])
     after = snapshots(robot)
     if link == "serial":  # the serial line reaches node 1 only
         before, after = before[NODE], after[NODE]
     assert after == before
+
+
+def _check_overrun_and_recover(client: Client, node: int, before: dict, after: dict) -> None:
+    """A burst of short frames can overrun a receive buffer (over CAN: two frames of 0-1 data
+    bytes for one 82527 object, less than a servo tick apart): PROTOCOL.md's link overrun, the
+    documented reaction and nothing else; then a fault reset puts the node back."""
+    event("a burst overran a receive buffer (EMCY 8110H)")
+    changed = {k for k in after if after[k] != before[k]}
+    assert changed <= {"DS", "ERRREG", "FAULTS", "FAULTS+1"}, changed
+    assert state_of(client.statusword(node)) == FAULT
+    assert after["ERRREG"] == 0x11 and after["FAULTS"] & 0x08
+    cw = before["CW"] | before["CW+1"] << 8
+    assert not cw & 0x80
+    client.write(node, 0x6040, 0, 0x80, 2)  # fault reset, then the controlword as it was
+    client.write(node, 0x6040, 0, cw, 2)
+    client.take()  # the EMCY 0000H
 
 
 def test_the_fuzz_compares_what_a_valid_frame_changes(isa_robot):

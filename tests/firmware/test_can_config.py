@@ -5,7 +5,7 @@ the host wiring helper, and an idle CAN board staying skippable."""
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from bus.can_segment import CanSegment
@@ -27,6 +27,7 @@ from .can_harness import CanRobot, booted
 
 @settings(max_examples=200, deadline=None, derandomize=True)
 @given(xtal=st.integers(4_000_000, 20_000_000), kbit=st.sampled_from(sorted(CIA305_KBIT.values())))
+@example(xtal=4_145_625, kbit=125)  # 3 x 11 quanta: exactly 0.5 % fast
 def test_a_bit_timing_is_legal_and_gives_its_rate_by_the_82527s_formula(xtal, kbit):
     t = bit_timing(xtal, kbit * 1000)
     if t is None:
@@ -38,8 +39,11 @@ def test_a_bit_timing_is_legal_and_gives_its_rate_by_the_82527s_formula(xtal, kb
     assert 0 <= t.brp <= 63 and 2 <= t.tseg1 <= 15 and 1 <= t.tseg2 <= 7
     assert 1 <= t.sjw <= min(4, t.tseg2 + 1)
     assert t.quanta == 3 + t.tseg1 + t.tseg2
-    bit_ps = bit_time_ps(xtal, cpu_interface(xtal), t.btr0, t.btr1)  # the chip model's
-    assert abs(1e12 / bit_ps - kbit * 1000) <= 0.005 * kbit * 1000
+    assert abs(t.bitrate - kbit * 1000) <= 0.005 * kbit * 1000
+    # the chip model's bit time is that rate's, in whole ps (so at exactly 0.5 % off, as a
+    # 4 145 625 Hz crystal makes 125 kbit/s, the rounding may take it a hair beyond)
+    bit_ps = bit_time_ps(xtal, cpu_interface(xtal), t.btr0, t.btr1)
+    assert abs(bit_ps - 1e12 / t.bitrate) <= 0.5
     assert 0.6 < t.sample_point <= 0.9
 
 

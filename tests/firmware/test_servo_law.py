@@ -39,7 +39,9 @@ targets = st.lists(st.integers(-9_000_000, 9_000_000) | st.integers(-200_000, 20
        start_count=st.integers(-40_000, 40_000))
 def test_firmware_agrees_with_the_reference_bit_for_bit(prm, mode, segs, tgts, start_count):
     shaft = ScriptedShaft(segs, start=start_count)
-    run = start(shaft, prm, mode)
+    # the scripted shaft ignores the drive, so the following error may grow without bound: the
+    # window at its maximum switches that fault off (|r - p| never exceeds it), as CiA 402 says
+    run = start(shaft, prm, mode, **{"6065": (0xFFFFFFFF, 4)})
     for target in tgts:
         command(run, target, 40)
     got, want, ref = replay(run, prm, mode)
@@ -48,6 +50,7 @@ def test_firmware_agrees_with_the_reference_bit_for_bit(prm, mode, segs, tgts, s
     regs = registers(run)
     assert regs == {"p": ref.p, "r": ref.r, "v": ref.v, "rem": ref.rem,
                     "ramp_rem": ref.ramp_rem, "e_prev": ref.e_prev, "u": ref.u}
+    assert run.host.u(1, 0x603F) == 0  # no fault stopped the servo (this read runs on)
 
 
 def test_firmware_agrees_across_a_16_bit_counter_wrap_and_saturation():
