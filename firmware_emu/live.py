@@ -34,11 +34,19 @@ never skipped to catch up: a slow machine runs the robot in slow motion, exactly
 Frames from the client enter the emulated link at the emulated time the serving thread takes
 them from the python-can bus (it first brings emulated time up to the wall clock, then sends
 them through the link's host driver: the ISA card's ``IsaBus``, the PC adapter on the CAN
-segment, or the board's serial line, routed by node).  Frames from the boards go out as soon
-as the emulation has delivered them to the host driver, stamped with their emulated delivery
-time mapped onto the wall clock (``time.time()`` at start + emulated seconds since start;
-``timestamps="emulated"`` keeps plain emulated seconds), so the gaps between timestamps are the
-emulated ones exactly, whatever the thread scheduling.
+segment, or the board's serial line, routed by node).  While the emulation lags, the frames
+the client sent meanwhile are taken together; they then enter spaced as the client sent them
+(by the gaps between their python-can timestamps, up to ``max_spacing_s``), not in one burst:
+a client's SYNC and RPDO threads, 10 ms apart on the wall clock, stay 10 ms apart for the
+boards, as on a real bus, instead of arriving back to back and overrunning a receive object
+(an 82527's, which the firmware rightly reports as a link overrun).  Only such a backlog
+spaces frames (a frame taken when none waits enters at once), and each enters no earlier than
+the one before it; ``stats.spaced_in`` counts those held back.
+
+Frames from the boards go out as soon as the emulation has delivered them to the host driver,
+stamped with their emulated delivery time mapped onto the wall clock (``time.time()`` at start
++ emulated seconds since start; ``timestamps="emulated"`` keeps plain emulated seconds), so the
+gaps between timestamps are the emulated ones exactly, whatever the thread scheduling.
 
 Determinism: everything inside the emulation stays deterministic; what live mode cannot make
 so is *when* each client frame enters it -- that is wall time (thread scheduling, the GIL, the
@@ -63,6 +71,7 @@ import queue
 import sys
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass, field
 
 import can
@@ -94,6 +103,7 @@ class LiveStats:
     steps: int = 0
     max_lag_s: float = 0.0  # the most emulated time was behind wall time after a step
     lag_warnings: int = 0
+    spaced_in: int = 0  # client frames held back to keep their spacing while lagging
     emulated_s: float = 0.0  # emulated seconds served
     wall_s: float = 0.0  # wall seconds served
 
@@ -152,7 +162,7 @@ class LiveServer:
     def __init__(self, robot, link: str | None = None, interface: str | None = "virtual",
                  channel=None, *, pty: bool = False, timestamps: str = "wall",
                  max_step_s: float = 0.005, idle_wait_s: float = 0.001,
-                 lag_warn_s: float = 0.1, warmup_s: float = 0.01,
+                 lag_warn_s: float = 0.1, warmup_s: float = 0.01, max_spacing_s: float = 1.0,
                  gil_switch_interval_s: float | None = None, bus_kwargs: dict | None = None):
         link = link if link is not None else robot.config.links[0]
         if link not in LINKS:
@@ -174,7 +184,7 @@ class LiveServer:
                             ("lag_warn_s", lag_warn_s)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
                 raise LiveError(f"serve: {name} {value!r} must be a number of seconds > 0")
-        for name, value in (("warmup_s", warmup_s),
+        for name, value in (("warmup_s", warmup_s), ("max_spacing_s", max_spacing_s),
                             ("gil_switch_interval_s", gil_switch_interval_s or 0)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
                 raise LiveError(f"serve: {name} {value!r} must be a number of seconds >= 0")
@@ -187,6 +197,10 @@ class LiveServer:
         self.idle_wait_s = float(idle_wait_s)
         self.lag_warn_s = float(lag_warn_s)
         self.warmup_ps = round(warmup_s * PS_PER_S)
+        self.max_spacing_s = float(max_spacing_s)
+        #: client frames taken, waiting for their entry time: (emulated time in ps, message)
+        self._inbound: deque[tuple[int, can.Message]] = deque()
+        self._last_in: tuple[float, int] | None = None  # (client timestamp, entry time ps)
         self.gil_switch_interval_s = gil_switch_interval_s or None
         self._old_switch: float | None = None
         self._held: list[can.Message] | None = None
@@ -366,15 +380,50 @@ class LiveServer:
         behind = target - sched.now
         if behind <= 0:  # up to the wall clock: wait for the client (or just for time)
             first = self._take_one(self.idle_wait_s)
-            self._advance(self._wall_target_ps())
+            self._run_to(self._wall_target_ps())
             if first is not None:
-                self._inject(first)
+                self._queue_in(first)
         else:
-            self._advance(min(target, sched.now + self.max_step_ps))
+            self._run_to(min(target, sched.now + self.max_step_ps))
         while (msg := self._take_one(0.0)) is not None:
-            self._inject(msg)
+            self._queue_in(msg)
+        self._inject_due()
+        self.stats.steps += 1
         if self._held is None:
             self._account()
+
+    def _queue_in(self, msg: can.Message) -> None:
+        """Give a client frame its entry time: now, or, while the frame before it waits to go
+        in (a backlog: the emulation lags), that one's time plus the gap between their
+        timestamps (a gap outside 0 .. max_spacing_s counts as none).  Only a backlog spaces
+        frames, so a delay never outlives the lag that made it."""
+        now = self.robot.scheduler.now
+        due = now
+        last = self._last_in
+        if self._inbound and last is not None:
+            gap = msg.timestamp - last[0]
+            due = max(now, last[1] + (round(gap * PS_PER_S)
+                                      if 0 <= gap <= self.max_spacing_s else 0))
+            if due > now:
+                self.stats.spaced_in += 1
+        self._last_in = (msg.timestamp, due)
+        self._inbound.append((due, msg))
+
+    def _inject_due(self) -> None:
+        inbound = self._inbound
+        now = self.robot.scheduler.now
+        while inbound and inbound[0][0] <= now:
+            self._inject(inbound.popleft()[1])
+
+    def _run_to(self, target_ps: int) -> None:
+        """Run the emulation to ``target_ps``, sending each waiting client frame at its time."""
+        sched = self.robot.scheduler
+        inbound = self._inbound
+        while True:
+            self._inject_due()
+            if sched.now >= target_ps:
+                return
+            self._advance(min(target_ps, inbound[0][0]) if inbound else target_ps)
 
     def _take_one(self, wait_s: float) -> can.Message | None:
         if self._outside is None:
@@ -414,7 +463,6 @@ class LiveServer:
                 sched.run_until(min(target_ps, sched.now + _SLICE_PS))
                 for msg in _drain(self._lines):
                     self._forward(msg)
-        self.stats.steps += 1
 
     def _forward(self, msg: can.Message) -> None:
         if self._held is not None:

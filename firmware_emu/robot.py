@@ -349,7 +349,8 @@ class EmulatedRobot:
         ``interface``/``channel`` (``interface=None, pty=True`` on the serial link: a pty per
         board).  Returns the running :class:`~firmware_emu.live.LiveServer` (a context
         manager; ``stop()`` ends it).  ``options``: ``timestamps``, ``max_step_s``,
-        ``idle_wait_s``, ``lag_warn_s``, ``bus_kwargs`` (see :mod:`firmware_emu.live`)."""
+        ``idle_wait_s``, ``lag_warn_s``, ``warmup_s``, ``max_spacing_s``,
+        ``gil_switch_interval_s``, ``bus_kwargs`` (see :mod:`firmware_emu.live`)."""
         from .live import LiveServer
 
         server = LiveServer(self, link, interface, channel, pty=pty, **options)

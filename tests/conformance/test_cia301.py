@@ -86,7 +86,7 @@ def test_reset_node_restores_everything_and_is_not_a_watchdog_fault(client):
     client.write(1, 0x2001, 0, 77, 2)
     client.take()
     client.nmt(0x81, 1)
-    client.pump(0.01)
+    client.settle(10)  # (with the link's latency: the boot-up message comes back over it)
     assert client.take(lambda m: m.arbitration_id == 0x701)[0].data == b"\0"
     assert client.u(1, 0x2001) == 20
     assert not client.take(lambda m: m.arbitration_id == 0x81)  # no EMCY

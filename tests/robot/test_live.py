@@ -5,6 +5,7 @@ stop, and an error of the serving thread reported, never lost."""
 import os
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -79,6 +80,44 @@ def test_a_virtual_client_gets_boot_up_heartbeats_and_sdo_answers(can_robot):
     assert stats.frames_out >= len(seen) and stats.rejected_in == stats.send_errors == 0
     t_in, msg_in = server.inbound_log[0]
     assert msg_in.arbitration_id == 0x602 and 0 < t_in <= stopped_at
+
+
+def test_frames_taken_together_after_a_stall_enter_spaced_as_the_client_sent_them(can_robot):
+    """The serving thread stalls (here: held in a call) while the client sends three SYNCs
+    20 ms apart; it then takes them together, and they enter the CAN link 20 ms apart (their
+    timestamps' gaps, exactly), not in one burst -- and a frame after the backlog enters at
+    once."""
+    server = can_robot.serve("can", channel="live-spacing", gil_switch_interval_s=0.0005)
+    bus = can.Bus(interface="virtual", channel="live-spacing")
+    release = threading.Event()
+    held = threading.Thread(target=server.call, args=(lambda: release.wait(5),))
+    try:
+        held.start()
+        time.sleep(0.02)  # (the serving thread is in the call now)
+        for _ in range(3):
+            bus.send(can.Message(arbitration_id=0x080, is_extended_id=False))
+            time.sleep(0.02)
+        release.set()
+        held.join(5)
+        deadline = time.monotonic() + 2
+        while len(server.inbound_log) < 3 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        time.sleep(0.05)
+        bus.send(can.Message(arbitration_id=0x080, is_extended_id=False))  # no backlog now
+        while len(server.inbound_log) < 4 and time.monotonic() < deadline:
+            time.sleep(0.01)
+    finally:
+        release.set()
+        bus.shutdown()
+        server.stop()
+    log = server.inbound_log
+    assert [m.arbitration_id for _, m in log] == [0x080] * 4
+    entered = [t / PS_PER_S for t, _ in log]
+    sent = [m.timestamp for _, m in log]
+    for k in (1, 2):
+        assert sent[k] - sent[k - 1] > 0.015
+        assert entered[k] - entered[k - 1] == pytest.approx(sent[k] - sent[k - 1], abs=1e-6)
+    assert server.stats.spaced_in == 2
 
 
 def test_an_error_in_the_serving_thread_is_raised_by_stop(can_robot):

@@ -4,9 +4,10 @@ NMT, SDO reads by name through the EDS, the CiA 402 enable sequence by SDO, SYNC
 library's own thread, target velocity by RPDO and position from TPDO1.
 
 It runs with ``-m live`` (a few seconds of wall time per link): it is a wall-clock test, and on
-a loaded machine the emulation falls behind the library's 10 ms threads; the frames that then
-enter in a burst overwrite the 82527's RPDO object, which the firmware rightly reports as a link
-overrun (EMCY 8110H) -- the default run must not depend on the machine's load."""
+a loaded machine the emulation falls behind the library's 10 ms threads.  The frames that pile
+up meanwhile enter spaced as the library sent them (firmware_emu.live); they used to enter in
+one burst and overwrite the 82527's RPDO object, which the firmware rightly reports as a link
+overrun (EMCY 8110H).  Still, the default run must not depend on the machine's load."""
 
 import threading
 import time
