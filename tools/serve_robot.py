@@ -80,7 +80,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{stats.frames_in}, out {stats.frames_out}, rejected {stats.rejected_in}; largest "
           f"lag behind the wall clock {stats.max_lag_s * 1e3:.0f} ms"
           + (f" ({stats.lag_warnings} times over {server.lag_warn_s * 1e3:.0f} ms)"
-             if stats.lag_warnings else ""))
+             if stats.lag_warnings else "")
+          + (f"; {stats.spaced_in} client frames entered later, spaced as sent"
+             if stats.spaced_in else ""))
     return 0
 
 
