@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import can
 import pytest
-from hypothesis import HealthCheck, Phase, assume, event, example, given, settings
+from hypothesis import HealthCheck, Phase, assume, event, example, given
 from hypothesis import strategies as st
 
 from bus import framing
@@ -26,6 +26,7 @@ from firmware_emu.firmware import build_joint_firmware
 from firmware_emu.robot import EmulatedRobot
 from tests.firmware.test_od_agrees_with_eds import firmware_table
 
+from ..deep import fuzz_settings
 from .client import Client
 from .test_cia402 import FAULT, state_of
 
@@ -34,7 +35,7 @@ NODE = 1
 VOLATILE = {(0x2010, 0), (0x2016, 0)}
 STATE = ("DS", "NMTST", "ERRREG", "FAULTS", "FAULTS+1", "CW", "CW+1")
 # (no "explain" phase: its tracing makes a failing example of the emulator ~100x slower)
-FUZZ = settings(max_examples=100, deadline=None, derandomize=True,
+FUZZ = fuzz_settings(100, deadline=None,
                 phases=(Phase.explicit, Phase.reuse, Phase.generate, Phase.shrink),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 

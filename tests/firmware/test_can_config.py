@@ -5,7 +5,7 @@ the host wiring helper, and an idle CAN board staying skippable."""
 from __future__ import annotations
 
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from bus.can_segment import CanSegment
@@ -22,10 +22,11 @@ from firmware_emu.firmware.can_link import (
 )
 from firmware_emu.scheduler import Scheduler
 
+from ..deep import fuzz_settings
 from .can_harness import CanRobot, booted
 
 
-@settings(max_examples=200, deadline=None, derandomize=True)
+@fuzz_settings(200, deadline=None)
 @given(xtal=st.integers(4_000_000, 20_000_000), kbit=st.sampled_from(sorted(CIA305_KBIT.values())))
 @example(xtal=4_145_625, kbit=125)  # 3 x 11 quanta: exactly 0.5 % fast
 def test_a_bit_timing_is_legal_and_gives_its_rate_by_the_82527s_formula(xtal, kbit):

@@ -1,7 +1,7 @@
 """The servo law: the firmware on the emulated chip agrees with the reference model bit for
 bit, and the law itself has the properties a servo must have."""
 
-from hypothesis import Phase, given, settings
+from hypothesis import Phase, given
 from hypothesis import strategies as st
 
 from firmware_emu.firmware.reference import (
@@ -18,6 +18,7 @@ from firmware_emu.firmware.reference import (
     trunc_div,
 )
 
+from ..deep import fuzz_settings
 from .servo_capture import ScriptedShaft, command, registers, replay, start
 
 params = st.builds(
@@ -33,7 +34,7 @@ targets = st.lists(st.integers(-9_000_000, 9_000_000) | st.integers(-200_000, 20
 
 
 # (no shrinking: an emulated example takes a tenth of a second, shrinking would take minutes)
-@settings(max_examples=24, deadline=None, derandomize=True,
+@fuzz_settings(24, deadline=None,
           phases=(Phase.explicit, Phase.reuse, Phase.generate))
 @given(prm=params, mode=st.sampled_from((CSV, PV)), segs=motion, tgts=targets,
        start_count=st.integers(-40_000, 40_000))
