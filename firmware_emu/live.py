@@ -41,7 +41,8 @@ a client's SYNC and RPDO threads, 10 ms apart on the wall clock, stay 10 ms apar
 boards, as on a real bus, instead of arriving back to back and overrunning a receive object
 (an 82527's, which the firmware rightly reports as a link overrun).  Only such a backlog
 spaces frames (a frame taken when none waits enters at once), and each enters no earlier than
-the one before it; ``stats.spaced_in`` counts those held back.
+the one before it; ``stats.spaced_in`` counts those held back (``stats.left_in`` those still
+held when the server stopped).
 
 Frames from the boards go out as soon as the emulation has delivered them to the host driver,
 stamped with their emulated delivery time mapped onto the wall clock (``time.time()`` at start
@@ -104,6 +105,7 @@ class LiveStats:
     max_lag_s: float = 0.0  # the most emulated time was behind wall time after a step
     lag_warnings: int = 0
     spaced_in: int = 0  # client frames held back to keep their spacing while lagging
+    left_in: int = 0  # client frames taken but still held back when the server stopped
     emulated_s: float = 0.0  # emulated seconds served
     wall_s: float = 0.0  # wall seconds served
 
@@ -289,6 +291,10 @@ class LiveServer:
             self._thread.join(timeout)
             if self._thread.is_alive():
                 raise LiveError(f"serve: the serving thread did not stop within {timeout} s")
+        if self._inbound:
+            self.stats.left_in = len(self._inbound)
+            log.warning("live robot: stopped with %d client frames not yet sent into the %s "
+                        "link (held back to keep their spacing)", len(self._inbound), self.link)
         if self._outside is not None:
             self._outside.shutdown()
             self._outside = None

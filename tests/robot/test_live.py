@@ -117,7 +117,30 @@ def test_frames_taken_together_after_a_stall_enter_spaced_as_the_client_sent_the
     for k in (1, 2):
         assert sent[k] - sent[k - 1] > 0.015
         assert entered[k] - entered[k - 1] == pytest.approx(sent[k] - sent[k - 1], abs=1e-6)
-    assert server.stats.spaced_in == 2
+    assert server.stats.spaced_in == 2 and server.stats.left_in == 0
+
+
+def test_a_frame_still_held_back_when_the_server_stops_is_counted(can_robot):
+    server = can_robot.serve("can", channel="live-left", gil_switch_interval_s=0.0005)
+    bus = can.Bus(interface="virtual", channel="live-left")
+    release = threading.Event()
+    held = threading.Thread(target=server.call, args=(lambda: release.wait(5),))
+    try:
+        held.start()
+        time.sleep(0.02)
+        bus.send(can.Message(arbitration_id=0x080, is_extended_id=False))
+        time.sleep(0.4)  # the second one is due 0.4 s of emulated time after the first
+        bus.send(can.Message(arbitration_id=0x080, is_extended_id=False))
+        release.set()
+        held.join(5)
+        deadline = time.monotonic() + 2
+        while not server.inbound_log and time.monotonic() < deadline:
+            time.sleep(0.005)
+    finally:
+        release.set()
+        bus.shutdown()
+        stats = server.stop()
+    assert len(server.inbound_log) == 1 and stats.left_in == 1 and stats.spaced_in == 1
 
 
 def test_an_error_in_the_serving_thread_is_raised_by_stop(can_robot):
