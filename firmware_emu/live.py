@@ -49,6 +49,12 @@ stamped with their emulated delivery time mapped onto the wall clock (``time.tim
 + emulated seconds since start; ``timestamps="emulated"`` keeps plain emulated seconds), so the
 gaps between timestamps are the emulated ones exactly, whatever the thread scheduling.
 
+Garbage collection: a full collection walks every object of the robot (its generated code, its
+tables) and stops every thread of the process for tens of milliseconds; a client's periodic
+threads then send the frames they missed in one burst.  So at the end of the warm-up the server
+freezes what is there (``gc.freeze``, undone by :meth:`LiveServer.stop`; ``gc_freeze=False``
+leaves the collector alone).
+
 Determinism: everything inside the emulation stays deterministic; what live mode cannot make
 so is *when* each client frame enters it -- that is wall time (thread scheduling, the GIL, the
 machine's load, the client's own timing).  ``inbound_log`` keeps every frame taken from the
@@ -67,6 +73,7 @@ refuse, and :meth:`LiveServer.call` runs a function in the serving thread betwee
 
 from __future__ import annotations
 
+import gc
 import logging
 import queue
 import sys
@@ -159,13 +166,16 @@ class LiveServer:
     (process-wide, restored by :meth:`stop`): a client thread in the same process (the
     ``virtual`` interface) otherwise waits up to Python's default 5 ms for the interpreter each
     time a frame wakes it; 0.0005 makes an SDO round trip on CAN about 2 ms of wall time
-    instead of about 6."""
+    instead of about 6.  ``gc_freeze``: freeze the heap after the warm-up (see the module
+    docstring); ``max_spacing_s``: the largest gap between two client frames kept when they
+    enter after a lag."""
 
     def __init__(self, robot, link: str | None = None, interface: str | None = "virtual",
                  channel=None, *, pty: bool = False, timestamps: str = "wall",
                  max_step_s: float = 0.005, idle_wait_s: float = 0.001,
                  lag_warn_s: float = 0.1, warmup_s: float = 0.01, max_spacing_s: float = 1.0,
-                 gil_switch_interval_s: float | None = None, bus_kwargs: dict | None = None):
+                 gil_switch_interval_s: float | None = None, gc_freeze: bool = True,
+                 bus_kwargs: dict | None = None):
         link = link if link is not None else robot.config.links[0]
         if link not in LINKS:
             raise LiveError(f"serve: link {link!r} must be one of {LINKS}")
@@ -204,6 +214,8 @@ class LiveServer:
         self._inbound: deque[tuple[int, can.Message]] = deque()
         self._last_in: tuple[float, int] | None = None  # (client timestamp, entry time ps)
         self.gil_switch_interval_s = gil_switch_interval_s or None
+        self.gc_freeze = bool(gc_freeze)
+        self._frozen = False
         self._old_switch: float | None = None
         self._held: list[can.Message] | None = None
         self.stats = LiveStats()
@@ -306,6 +318,9 @@ class LiveServer:
         if self._old_switch is not None:
             sys.setswitchinterval(self._old_switch)
             self._old_switch = None
+        if self._frozen:
+            gc.unfreeze()
+            self._frozen = False
         if self.error is not None:
             err, self.error = self.error, None
             raise LiveError(f"serve: the serving thread stopped on {type(err).__name__}: "
@@ -355,6 +370,7 @@ class LiveServer:
                 self._step()
         finally:
             held, self._held = self._held, None
+        self._freeze_heap()
         lag = (time.perf_counter() - self._wall0) - (sched.now - self._emu0_ps) / PS_PER_S
         if lag > 0:
             self._wall0 += lag
@@ -362,10 +378,22 @@ class LiveServer:
         for msg in held:
             self._forward(msg)
 
+    def _freeze_heap(self) -> None:
+        # The robot's objects (generated code, tables, the boards) live as long as the server;
+        # a full garbage collection walks all of them and stops every thread for tens of ms
+        # (40 ms measured with three boards), which starves a client's periodic threads so
+        # that they send their missed frames in a burst.  Frozen here (no collection first: it
+        # would cost such a pause itself), they are not walked again until stop().
+        if self.gc_freeze and not self._frozen:
+            gc.freeze()
+            self._frozen = True
+
     def _serve(self) -> None:
         try:
             if self.warmup_ps:
                 self._warm_up()
+            else:
+                self._freeze_heap()
             self._ready.set()
             while not self._stop.is_set():
                 self._step()

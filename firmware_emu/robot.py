@@ -350,7 +350,7 @@ class EmulatedRobot:
         board).  Returns the running :class:`~firmware_emu.live.LiveServer` (a context
         manager; ``stop()`` ends it).  ``options``: ``timestamps``, ``max_step_s``,
         ``idle_wait_s``, ``lag_warn_s``, ``warmup_s``, ``max_spacing_s``,
-        ``gil_switch_interval_s``, ``bus_kwargs`` (see :mod:`firmware_emu.live`)."""
+        ``gil_switch_interval_s``, ``gc_freeze``, ``bus_kwargs`` (see :mod:`firmware_emu.live`)."""
         from .live import LiveServer
 
         server = LiveServer(self, link, interface, channel, pty=pty, **options)

@@ -2,6 +2,7 @@
 python-can ``virtual`` channel or to a pty per board; its bookkeeping, its refusals, its clean
 stop, and an error of the serving thread reported, never lost."""
 
+import gc
 import os
 import subprocess
 import sys
@@ -141,6 +142,19 @@ def test_a_frame_still_held_back_when_the_server_stops_is_counted(can_robot):
         bus.shutdown()
         stats = server.stop()
     assert len(server.inbound_log) == 1 and stats.left_in == 1 and stats.spaced_in == 1
+
+
+@pytest.mark.parametrize("freeze", [True, False])
+def test_the_heap_is_frozen_while_serving_and_thawed_at_stop(can_robot, freeze):
+    assert gc.get_freeze_count() == 0
+    server = can_robot.serve("can", channel="live-gc", gc_freeze=freeze)
+    try:
+        frozen = gc.get_freeze_count()
+    finally:
+        server.stop()
+    # the robot's objects are frozen (no full collection walks them while serving), or not
+    assert (frozen > 10_000) if freeze else (frozen == 0)
+    assert gc.get_freeze_count() == 0
 
 
 def test_an_error_in_the_serving_thread_is_raised_by_stop(can_robot):

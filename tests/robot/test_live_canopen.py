@@ -78,7 +78,9 @@ def test_the_canopen_library_drives_a_wheel(link):
         time.sleep(0.5)
         sample()
         (_, p0, _), (t1, p1, s1), (t2, p2, s2) = samples
-        assert s1 & 0x6F == s2 & 0x6F == 0x27  # still Operation enabled
+        assert s1 & 0x6F == s2 & 0x6F == 0x27, (  # still Operation enabled
+            f"statusword {s1:04X}h, {s2:04X}h; error code {node.sdo[0x603F].raw:04X}h, lag "
+            f"{server.stats.max_lag_s * 1e3:.0f} ms, {server.stats.spaced_in} frames spaced")
         assert p1 > p0
         rate = (p2 - p1) / (t2 - t1)  # timestamps: the boards' emulated send times
         assert rate == pytest.approx(VELOCITY, rel=0.05)
