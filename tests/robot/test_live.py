@@ -14,7 +14,7 @@ import can
 import pytest
 
 from firmware_emu.errors import EmulationError
-from firmware_emu.live import LiveError
+from firmware_emu.live import LiveError, LiveServer
 from firmware_emu.robot import EmulatedRobot
 from firmware_emu.scheduler import PS_PER_S
 
@@ -83,34 +83,51 @@ def test_a_virtual_client_gets_boot_up_heartbeats_and_sdo_answers(can_robot):
     assert msg_in.arbitration_id == 0x602 and 0 < t_in <= stopped_at
 
 
-def test_frames_taken_together_after_a_stall_enter_spaced_as_the_client_sent_them(can_robot):
-    """The serving thread stalls (here: held in a call) while the client sends three SYNCs
-    20 ms apart; it then takes them together, and they enter the CAN link 20 ms apart (their
-    timestamps' gaps, exactly), not in one burst -- and a frame after the backlog enters at
-    once."""
-    server = can_robot.serve("can", channel="live-spacing", gil_switch_interval_s=0.0005)
-    bus = can.Bus(interface="virtual", channel="live-spacing")
+SYNC = can.Message(arbitration_id=0x080, is_extended_id=False)
+
+
+def _stalled_session(robot, channel: str, client_gaps_s: list[float], until) -> LiveServer:
+    """Serve ``robot``, hold the serving thread (in a call) while a client sends SYNCs
+    ``client_gaps_s`` apart, let it go, wait (at most 2 s) until ``until(server, bus)``; the
+    stopped server."""
+    server = robot.serve("can", channel=channel, gil_switch_interval_s=0.0005)
+    bus = can.Bus(interface="virtual", channel=channel)
     release = threading.Event()
     held = threading.Thread(target=server.call, args=(lambda: release.wait(5),))
     try:
         held.start()
         time.sleep(0.02)  # (the serving thread is in the call now)
-        for _ in range(3):
-            bus.send(can.Message(arbitration_id=0x080, is_extended_id=False))
-            time.sleep(0.02)
+        bus.send(SYNC)
+        for gap in client_gaps_s:
+            time.sleep(gap)
+            bus.send(SYNC)
         release.set()
         held.join(5)
         deadline = time.monotonic() + 2
-        while len(server.inbound_log) < 3 and time.monotonic() < deadline:
-            time.sleep(0.01)
-        time.sleep(0.05)
-        bus.send(can.Message(arbitration_id=0x080, is_extended_id=False))  # no backlog now
-        while len(server.inbound_log) < 4 and time.monotonic() < deadline:
-            time.sleep(0.01)
+        while not until(server, bus) and time.monotonic() < deadline:
+            time.sleep(0.005)
     finally:
         release.set()
         bus.shutdown()
         server.stop()
+    return server
+
+
+def test_frames_taken_together_after_a_stall_enter_spaced_as_the_client_sent_them(can_robot):
+    """The serving thread stalls (here: held in a call) while the client sends three SYNCs
+    20 ms apart; it then takes them together, and they enter the CAN link 20 ms apart (their
+    timestamps' gaps, exactly), not in one burst -- and a frame after the backlog enters at
+    once."""
+    after = []
+
+    def until(server, bus):
+        if len(server.inbound_log) >= 3 and not after:
+            time.sleep(0.05)
+            bus.send(SYNC)  # no backlog now
+            after.append(1)
+        return len(server.inbound_log) >= 4
+
+    server = _stalled_session(can_robot, "live-spacing", [0.02, 0.02], until)
     log = server.inbound_log
     assert [m.arbitration_id for _, m in log] == [0x080] * 4
     entered = [t / PS_PER_S for t, _ in log]
@@ -122,25 +139,9 @@ def test_frames_taken_together_after_a_stall_enter_spaced_as_the_client_sent_the
 
 
 def test_a_frame_still_held_back_when_the_server_stops_is_counted(can_robot):
-    server = can_robot.serve("can", channel="live-left", gil_switch_interval_s=0.0005)
-    bus = can.Bus(interface="virtual", channel="live-left")
-    release = threading.Event()
-    held = threading.Thread(target=server.call, args=(lambda: release.wait(5),))
-    try:
-        held.start()
-        time.sleep(0.02)
-        bus.send(can.Message(arbitration_id=0x080, is_extended_id=False))
-        time.sleep(0.4)  # the second one is due 0.4 s of emulated time after the first
-        bus.send(can.Message(arbitration_id=0x080, is_extended_id=False))
-        release.set()
-        held.join(5)
-        deadline = time.monotonic() + 2
-        while not server.inbound_log and time.monotonic() < deadline:
-            time.sleep(0.005)
-    finally:
-        release.set()
-        bus.shutdown()
-        stats = server.stop()
+    # the second SYNC is due 0.4 s of emulated time after the first; the server stops first
+    server = _stalled_session(can_robot, "live-left", [0.4], lambda srv, bus: srv.inbound_log)
+    stats = server.stats
     assert len(server.inbound_log) == 1 and stats.left_in == 1 and stats.spaced_in == 1
 
 
