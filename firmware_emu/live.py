@@ -212,7 +212,6 @@ class LiveServer:
         self.max_spacing_s = float(max_spacing_s)
         #: client frames taken, waiting for their entry time: (emulated time in ps, message)
         self._inbound: deque[tuple[int, can.Message]] = deque()
-        self._last_in: tuple[float, int] | None = None  # (client timestamp, entry time ps)
         self.gil_switch_interval_s = gil_switch_interval_s or None
         self.gc_freeze = bool(gc_freeze)
         self._frozen = False
@@ -433,14 +432,13 @@ class LiveServer:
         frames, so a delay never outlives the lag that made it."""
         now = self.robot.scheduler.now
         due = now
-        last = self._last_in
-        if self._inbound and last is not None:
-            gap = msg.timestamp - last[0]
-            due = max(now, last[1] + (round(gap * PS_PER_S)
-                                      if 0 <= gap <= self.max_spacing_s else 0))
+        if self._inbound:
+            last_due, last = self._inbound[-1]
+            gap = msg.timestamp - last.timestamp
+            due = max(now, last_due + (round(gap * PS_PER_S)
+                                       if 0 <= gap <= self.max_spacing_s else 0))
             if due > now:
                 self.stats.spaced_in += 1
-        self._last_in = (msg.timestamp, due)
         self._inbound.append((due, msg))
 
     def _inject_due(self) -> None:

@@ -268,8 +268,9 @@ class ExitCounter:
         self._saved = {name: env[name] for name in self._SFR + self._EXT}
         #: per access function name, per address: the number of calls
         self.counts: dict[str, dict[int, int]] = {name: {} for name in self._saved}
-        for name, fn in self._saved.items():
-            env[name] = self._counting(fn, self.counts[name])
+        self._installed = {name: self._counting(fn, self.counts[name])
+                           for name, fn in self._saved.items()}
+        env.update(self._installed)
 
     @staticmethod
     def _counting(fn, per_addr: dict[int, int]):
@@ -290,9 +291,9 @@ class ExitCounter:
         return sum(sum(self.counts[n].values()) for n in self._EXT)
 
     def stop(self) -> None:
-        """Put the uncounted access functions back (those still counting)."""
+        """Put the uncounted access functions back (where this counter's are still in place)."""
         for name, fn in self._saved.items():
-            if getattr(self._env[name], "__name__", "") == "counted":
+            if self._env[name] is self._installed[name]:
                 self._env[name] = fn
 
 
