@@ -62,6 +62,10 @@ class N8097BH:
         self._parked = self.cpu._env["parked"]
         #: The time a deferred advance is owed to (see advance_to), or None.
         self._owed: int | None = None
+        #: A time (ps) the CPU has certainly reached: ``clock.states_to_ps`` of its state count
+        #: after the last run this chip made (the count only grows, so it is never ahead of
+        #: the CPU; runs made by others leave it behind, which costs only the exact check).
+        self._ready_ps = origin_ps
         #: Statistic: advances deferred (the CPU was parked) and later settled in one run.
         self.deferred_advances = 0
         self._event_names: dict[str, str] = {}
@@ -199,6 +203,8 @@ class N8097BH:
         a run, and which everything that touches the chip from outside calls first (an
         interrupt request, the host's side of a board's mailbox).
         """
+        if time_ps <= self._ready_ps:  # the last run already ended at or after time_ps
+            return
         # clock.ps_to_states_ceil(time_ps), inline: a board already there (its last
         # instruction ended at or after time_ps) returns at once
         target = -((self._origin_ps - time_ps) * self._state_den // self._state_num)
@@ -226,10 +232,12 @@ class N8097BH:
             if due is not None and due < time_ps:
                 due_state = self.clock.ps_to_states_ceil(due)
                 if due_state <= states:
-                    return  # the scheduler runs that event, then advances us again
+                    break  # the scheduler runs that event, then advances us again
                 states = run_until(due_state)
             else:
                 states = run_until(target)
+        # clock.states_to_ps(states), inline
+        self._ready_ps = self._origin_ps + states * self._state_num // self._state_den
 
     # --- the Cpu API, with the peripherals live -------------------------------------------
     @property

@@ -63,3 +63,42 @@ def test_a_deferred_chip_is_settled_before_it_is_looked_at():
     assert chip.cpu.states < chip.clock.ps_to_states_ceil(900_000_000)  # still deferred
     # the chip's own API settles: its state count is where the clock is
     assert chip.states >= chip.clock.ps_to_states_ceil(900_000_000)
+
+
+def _advances(cold: bool, seed: int):
+    """A busy chip (idle skipping off: never parked) advanced to random times, some of them
+    before where its last run ended, and sometimes run by its CPU directly (as a bench does),
+    so the time the chip last reached is sometimes behind its CPU."""
+    chip = N8097BH()
+    cpu = chip.cpu
+    cpu.skip_idle_loops = False
+    chip.load(0x2080, MAIN)
+    chip.load(0x3000, ISR)
+    chip.load(0x200E, bytes([0x00, 0x30]))
+    chip.pc = 0x2080
+    rng = random.Random(seed)
+    seen = []
+    t = 0
+    for _ in range(400):
+        r = rng.random()
+        if r < 0.15:
+            cpu.run(rng.randrange(1, 40))  # behind the chip's back
+        elif r < 0.3:
+            chip.interrupt(7)
+        back = rng.randrange(0, 2_000_000) if r > 0.8 else 0
+        t += rng.randrange(0, 3_000_000)
+        if cold:
+            chip._ready_ps = -1  # forget where the last run ended: the full check each time
+        chip.advance_to(max(0, t - back))
+        seen.append((cpu.states, cpu.pc, cpu.instructions))
+    return seen, bytes(cpu.regs)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_where_the_last_run_ended_is_only_a_shortcut(seed):
+    """advance_to returns at once when its time is no later than where the chip's last run
+    ended; the result is exactly that of the full check (state count against the time)."""
+    warm = _advances(False, seed)
+    assert warm == _advances(True, seed)
+    states = [s for s, _, _ in warm[0]]
+    assert states == sorted(states) and states[-1] > 1500  # it ran, and never went back
