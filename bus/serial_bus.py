@@ -203,6 +203,11 @@ class EmulatedSerialBus(can.BusABC):
             finally:
                 self._waiting = False
 
+    def arm_wakeup(self, armed: bool) -> None:
+        """While armed, a frame that passes the filters stops the emulated clock at the
+        instant it arrives (``scheduler.stop``), as it does while ``recv`` waits."""
+        self._waiting = bool(armed)
+
     def _recv_internal(self, timeout):  # pragma: no cover - recv is overridden
         msg = self._rx.popleft() if self._rx else None
         return msg, False
