@@ -330,24 +330,25 @@ class EmulatedRobot:
             elif link == "can":
                 bus = host_can_bus(list(self.boards.values()), self.segment, channel="can0")
             elif node is None:  # every board's line behind one router
-                # The router returns each frame at the instant it arrives and the host may
-                # answer at once; a board the scheduler advanced past that instant in the same
-                # round must not be so far past it that the answer's first byte (received
-                # 9.5 bit times after it starts) is already behind it.  A lookahead of 9 bit
-                # times keeps every board within it (the frame's last byte took 10 bit times
-                # from the SBUF write that announced it).
-                lines = {n: self.bus("serial", n) for n in self.boards}
-                lookahead = min(int(9 * line.bit_time_ps) for line in lines.values())
-                current = self.scheduler.max_slice_ps
-                if current is None or current > lookahead:
-                    self.scheduler.max_slice_ps = lookahead
-                bus = NodeRouterBus(lines, self.clock, channel="serial", wake_on_arrival=True)
+                bus = NodeRouterBus({n: self.bus("serial", n) for n in self.boards},
+                                    self.clock, channel="serial", wake_on_arrival=True)
             else:
                 if node not in self.boards:
                     raise RobotConfigError("EmulatedRobot.bus", "node", node,
                                            f"the serial link is one line per joint board: "
                                            f"give node= one of {sorted(self.boards)}")
                 bus = serial_bus(self.boards[node], channel=f"serial{node}")
+                # A line's recv (and the router over the lines) returns a frame at the instant
+                # it arrives, and the host may answer at once, on this line or another.  A
+                # board the scheduler advanced in the same round must not be so far past that
+                # instant that the answer's first byte (received 9.5 bit times after it
+                # starts) is already behind it: a lookahead of 9 bit times keeps every board
+                # within it (the frame's last byte took 10 bit times from the SBUF write that
+                # announced it).
+                lookahead = int(9 * bus.bit_time_ps)
+                current = self.scheduler.max_slice_ps
+                if current is None or current > lookahead:
+                    self.scheduler.max_slice_ps = lookahead
             self._buses[key] = bus
         return bus
 

@@ -70,6 +70,15 @@ class _Pollable:
         pass
 
 
+def test_one_line_alone_sets_the_lookahead_too():
+    """A line's own recv also returns at the arrival, and its host may answer on another
+    line: the lookahead comes with the first line made, not only with the router."""
+    robot = EmulatedRobot(links=["serial"], stepper_unit=False)
+    assert robot.scheduler.max_slice_ps is None
+    line = robot.bus("serial", 2)
+    assert robot.scheduler.max_slice_ps == int(9 * line.bit_time_ps)
+
+
 def test_waking_needs_links_that_can_wake(robot):
     with pytest.raises(ValueError, match="node 2 .*cannot wake the clock"):
         NodeRouterBus({1: robot.bus("serial", 1), 2: _Pollable()}, robot.clock,
