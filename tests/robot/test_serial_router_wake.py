@@ -11,6 +11,7 @@ import pytest
 from bus.router import NodeRouterBus
 from firmware_emu import robot_bench
 from firmware_emu.robot import JOINT_NODES, EmulatedRobot
+from tests.robot.test_emulated_clock import _SilentLink  # a link that can only be polled
 
 UPLOAD_1000 = bytes([0x40, 0x00, 0x10, 0, 0, 0, 0, 0])
 
@@ -59,17 +60,6 @@ def test_the_robot_bench_without_host_gains_runs_on_the_serial_lines():
     assert res.tpdos >= 6 * (res.cycles - 1) > 0
 
 
-class _Pollable:
-    def recv(self, timeout=None):
-        return None
-
-    def send(self, msg, timeout=None):
-        pass
-
-    def shutdown(self):
-        pass
-
-
 def test_one_line_alone_sets_the_lookahead_too():
     """A line's own recv also returns at the arrival, and its host may answer on another
     line: the lookahead comes with the first line made, not only with the router."""
@@ -81,7 +71,7 @@ def test_one_line_alone_sets_the_lookahead_too():
 
 def test_waking_needs_links_that_can_wake(robot):
     with pytest.raises(ValueError, match="node 2 .*cannot wake the clock"):
-        NodeRouterBus({1: robot.bus("serial", 1), 2: _Pollable()}, robot.clock,
+        NodeRouterBus({1: robot.bus("serial", 1), 2: _SilentLink()}, robot.clock,
                       wake_on_arrival=True)
     # polling works with any link
-    assert not NodeRouterBus({2: _Pollable()}, robot.clock).wake_on_arrival
+    assert not NodeRouterBus({2: _SilentLink()}, robot.clock).wake_on_arrival
