@@ -88,7 +88,8 @@ class NodeRouterBus(can.BusABC):
                 msg = link.recv(0.0)
                 if msg is not None and self._matches_filters(msg):
                     return msg
-            step = self.poll_s
+            # armed: until a frame wakes it (with none and no timeout, a second at a time)
+            step = 1.0 if self.wake_on_arrival else self.poll_s
             if deadline is not None:
                 left = deadline - clock.now()
                 # a positive timeout always waits at least once: a float wait loop whose
@@ -97,12 +98,7 @@ class NodeRouterBus(can.BusABC):
                     return None
                 step = left if self.wake_on_arrival else min(step, left)
                 slept = True
-            elif self.wake_on_arrival:
-                step = 1.0  # until a frame wakes it; with none, a second at a time for ever
-            if self.wake_on_arrival:
-                self._sleep_armed(step)
-            else:
-                clock.sleep(step)
+            (self._sleep_armed if self.wake_on_arrival else clock.sleep)(step)
 
     def _sleep_armed(self, seconds: float) -> None:
         links = self.links.values()

@@ -345,10 +345,7 @@ class EmulatedRobot:
                 # starts) is already behind it: a lookahead of 9 bit times keeps every board
                 # within it (the frame's last byte took 10 bit times from the SBUF write that
                 # announced it).
-                lookahead = int(9 * bus.bit_time_ps)
-                current = self.scheduler.max_slice_ps
-                if current is None or current > lookahead:
-                    self.scheduler.max_slice_ps = lookahead
+                self.scheduler.limit_slice(int(9 * bus.bit_time_ps))
             self._buses[key] = bus
         return bus
 

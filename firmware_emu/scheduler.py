@@ -307,6 +307,12 @@ class Scheduler:
                 raise SchedulerError(f"max_slice_ps must be > 0 ps or None, got {value}")
         self._max_slice = value
 
+    def limit_slice(self, lookahead_ps: int) -> None:
+        """Lower :attr:`max_slice_ps` to at most ``lookahead_ps`` (never raise it): for a
+        coupling whose effects come at least that long after their cause."""
+        if self._max_slice is None or lookahead_ps < self._max_slice:
+            self.max_slice_ps = lookahead_ps
+
     def _advance(self, limit_ps: int) -> int:
         """Advance every processor to the next event time, or ``limit_ps`` if that is sooner
         (in steps of at most ``max_slice_ps``, re-reading the queue after each); return that

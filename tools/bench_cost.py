@@ -28,10 +28,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 from tools.cliargs import positive_float  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
 LINKS = ("isa", "can", "serial")
 
 #: The bench run inside valgrind: prints its digest and emulated seconds on one line.
@@ -47,14 +47,17 @@ class CostError(Exception):
     """A measurement that could not be made (no valgrind, a failing run, unreadable output)."""
 
 
+def _tail(output: str) -> str:
+    return "\n".join(output.strip().splitlines()[-5:])
+
+
 def parse_run(output: str) -> tuple[int, str, float]:
     """(instructions, digest, emulated seconds) from the output of one valgrind run."""
     irefs = _IREFS.findall(output)
     bench = _BENCH.findall(output)
     if len(irefs) != 1 or len(bench) != 1:
-        tail = "\n".join(output.strip().splitlines()[-5:])
         raise CostError(f"cannot read the run's output (expected one 'I refs' line and one "
-                        f"BENCH line); its end:\n{tail}")
+                        f"BENCH line); its end:\n{_tail(output)}")
     digest, emulated = bench[0]
     return int(irefs[0].replace(",", "")), digest, float(emulated)
 
@@ -70,9 +73,8 @@ def run_once(link: str, seconds: float, python: str = sys.executable) -> tuple[i
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, check=False, env=env)
     output = proc.stdout + proc.stderr
     if proc.returncode != 0:
-        tail = "\n".join(output.strip().splitlines()[-5:])
         raise CostError(f"the {link} bench run under valgrind failed (exit {proc.returncode}):"
-                        f"\n{tail}")
+                        f"\n{_tail(output)}")
     return parse_run(output)
 
 

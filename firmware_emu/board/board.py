@@ -105,10 +105,7 @@ class JointBoard:
             # (see Scheduler.max_slice_ps; a frame lasts at least 44 bit times).
             if cfg.can.lookahead and sum(isinstance(p.node, I82527)
                                          for p in segment.ports) >= 2:
-                lookahead = CAN_LOOKAHEAD_BITS * bit_time_ps
-                current = sched.max_slice_ps
-                if current is None or lookahead < current:
-                    sched.max_slice_ps = lookahead
+                sched.limit_slice(CAN_LOOKAHEAD_BITS * bit_time_ps)
 
         self.can = can = I82527(sched, segment, cfg.can.base, cfg.can.xtal_hz,
                                 name=f"{self.name} 82527", access_time=access_time,
