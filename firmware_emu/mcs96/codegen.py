@@ -465,6 +465,7 @@ def _pure_run(body: list[str], pieces, ns_values: list[int], params: list[int], 
     params.append(total - ns_values[j - 1])  # states up to the run's last boundary but one
     guard = f"p{len(params) - 1}"
     body.append(f"if states + {guard} < stop and not irq:")
+    fast: list[str] = []
     acc = 0
     for i in range(k, j):
         lines = pieces[i][0]
@@ -474,8 +475,9 @@ def _pure_run(body: list[str], pieces, ns_values: list[int], params: list[int], 
             if acc and line.startswith("    return NS"):
                 params.append(acc)
                 line = f"{line} + p{len(params) - 1}"
-            body.append("    " + line)
+            fast.append(line)
         acc += ns_values[i]
+    body.extend("    " + line for line in _live_flags_only(fast))
     params.append(total)
     body.append(f"    states += p{len(params) - 1}")
     body.append(f"    if states >= stop or irq: icount += {j}; return 0")
@@ -484,6 +486,49 @@ def _pure_run(body: list[str], pieces, ns_values: list[int], params: list[int], 
         body.extend("    " + line for line in pieces[i][0])
         body.append(f"    states += NS{i}")
         body.append(f"    if states >= stop or irq: icount += {i + 1}; return 0")
+
+
+#: The PSW flags a pure run may compute only to overwrite them (CPU cells of their own).
+_FLAGS = frozenset({"Z", "N", "C", "V", "VT", "ST"})
+_FLAG_NAME = re.compile(r"\b(?:Z|N|C|V|VT|ST)\b")
+
+
+def _live_flags_only(lines: list[str]) -> list[str]:
+    """``lines`` (the straight-line code of a pure run's fast path) without the assignments
+    to flags that a later line of the run overwrites before anything reads them.
+
+    Nothing outside can see a flag in the middle of a pure run: its lines call nothing, and
+    the run ends, or a taken jump leaves it, only through a ``return`` or at the end, where
+    every flag counts as read.  So an unconditional top-level assignment ``F = expr`` (or
+    ``F = G = expr``, all flags) whose flags are all overwritten before the next read or
+    exit does nothing the run can show, and is left out.  Every other line that names a flag
+    (a conditional one such as ``if V: VT = 1`` or ``if r: Z = 0``, or one inside a branch)
+    counts as reading it, and kills nothing: the analysis only ever keeps more than it
+    must.  It looks at flags alone: the lines' other effects stay in order."""
+    live = set(_FLAGS)
+    out: list[str] = []
+    for line in reversed(lines):
+        if "return" in line:
+            live = set(_FLAGS)
+            out.append(line)
+            continue
+        names = _FLAG_NAME.findall(line)
+        if not names:
+            out.append(line)
+            continue
+        parts = line.split(" = ")
+        targets = parts[:-1]
+        if (not line.startswith((" ", "if ", "else", "elif ")) and targets
+                and all(t in _FLAGS for t in targets)):
+            if live.isdisjoint(targets):
+                continue  # overwritten before anything reads it
+            live.difference_update(targets)
+            live.update(_FLAG_NAME.findall(parts[-1]))
+        else:
+            live.update(names)
+        out.append(line)
+    out.reverse()
+    return out
 
 
 def generate(ins: Instr, bus, loop_id: int | None = None) -> tuple[str, list[int]]:
