@@ -11,6 +11,7 @@ to a :class:`~.memory.MemoryBus`.
 from __future__ import annotations
 
 import builtins
+import operator
 import types
 from collections.abc import Callable
 from typing import Protocol
@@ -179,12 +180,30 @@ def step1():
     return states - start
 """,
     # Called by an idle loop's latch when it jumps back; returns the states to skip (see
-    # mcs96.idle).  A register-only loop's fixed point outlives run slices, not interrupt
-    # entries.  The snapshot holds the flags one by one (the PSW they make up, unpacked).
+    # mcs96.idle).  Two consecutive latches with the same state (the register file and the
+    # PSW, in one run slice, or for a register-only loop with no interrupt entry in between)
+    # prove a fixed point: an iteration from that state ends in it, ``period`` states later.
+    # That is a fact about the code, so a register-only loop keeps it (rec[6], the state cut
+    # down to the registers the loop reads or writes and the PSW) and skips again at once
+    # whenever its latch finds that state, after an interrupt too.  The snapshot holds the
+    # flags one by one (the PSW they make up, unpacked).
     "skip_idle": """
 def skip_idle(loop_id, end):
     nonlocal icount
     rec = LOOPS[loop_id]
+    if rec[3]:
+        proven = rec[6]
+        if proven is not None and proven[0] == (rec[5](R), Z, N, V, VT, C, I, ST, IM, IP):
+            period = proven[1]
+            k = (stop - 1 - end) // period
+            if k > 0:
+                rec[1] = end + k * period
+                SKIPPED[0] += k * period
+                icount += k * rec[4]
+                SKIPPED[1] += k * rec[4]
+                PARK[0] = rec[2]
+                PARK[1] = nirq
+                return k * period
     snap = (R[24:], Z, N, V, VT, C, I, ST, IM, IP, nirq if rec[3] else slice)
     if rec[0] == snap:
         period = end - rec[1]
@@ -195,6 +214,7 @@ def skip_idle(loop_id, end):
             icount += k * rec[4]
             SKIPPED[1] += k * rec[4]
             if rec[3]:
+                rec[6] = ((rec[5](R), Z, N, V, VT, C, I, ST, IM, IP), period)
                 PARK[0] = rec[2]
                 PARK[1] = nirq
             return k * period
@@ -215,6 +235,11 @@ def miss():
     return compile_at(pc)()
 """,
 }
+
+
+def _no_registers(regs) -> tuple:
+    """The footprint of an idle loop that names no register RAM (it reads only ZERO_REG)."""
+    return ()
 
 
 class SfrHandler(Protocol):
@@ -618,9 +643,11 @@ class Cpu:
             return loop_id
         if idle.is_latch_candidate(ins) and idle.qualifies(ins, self.decode_at, self.is_stable):
             loop_id = len(self._loops)
+            regs = idle.footprint(ins, self.decode_at)
             self._loops.append([None, 0, (ins.values[-1], ins.next_pc, ins.pc),
                                 idle.register_only(ins, self.decode_at),
-                                idle.iteration_length(ins, self.decode_at)])
+                                idle.iteration_length(ins, self.decode_at),
+                                operator.itemgetter(*regs) if regs else _no_registers, None])
             self._latches[ins.pc] = loop_id
         return loop_id
 

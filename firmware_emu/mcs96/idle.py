@@ -17,8 +17,11 @@ states of the whole number of iterations that end before the slice ends.  A loop
 only registers (:func:`register_only`) keeps its fixed point from one slice to the next: only an
 interrupt or a register write can change what it reads, and both change the compared state (the
 register file, the PSW and INT_PENDING; an interrupt entry is counted), so such a loop is
-re-checked only when they do.  The instructions that follow run normally, so results are
-identical with skipping on or off.
+re-checked only when they do.  A fixed point once proven is a fact about the code: a
+register-only loop whose latch finds the same state again (its :func:`footprint` registers and
+the PSW: all an iteration reads or writes), after an interrupt or a visit elsewhere, skips at
+once with the period it was proven with.  The instructions that follow run normally, so
+results are identical with skipping on or off.
 """
 
 from __future__ import annotations
@@ -100,6 +103,31 @@ def register_only(latch: Instr, decode_at: Callable[[int], Instr]) -> bool:
             return True
         pc = ins.next_pc
     return False  # pragma: no cover - qualifies() bounds the body the same way
+
+
+def footprint(latch: Instr, decode_at: Callable[[int], Instr]) -> tuple[int, ...]:
+    """The register-RAM bytes (18H-0FFH) that the (qualifying) loop ending at ``latch`` reads
+    or writes, in address order: with the PSW, all an iteration of a register-only loop
+    depends on and changes."""
+    out: set[int] = set()
+    pc = latch.values[-1]
+    for _ in range(MAX_BODY):
+        ins = latch if pc == latch.pc else decode_at(pc)
+        for kind, value in zip(ins.op.operands, ins.values, strict=True):
+            if kind in ("aB", "aW"):
+                aa: Aa = value
+                if aa.mode == IMMEDIATE:
+                    continue
+                addr = aa.reg if aa.mode == DIRECT else aa.disp & 0xFFFF
+                out.update(range(addr, addr + _SIZE[kind]))
+            elif kind in ("B", "W", "L"):
+                out.update(range(value, value + _SIZE[kind]))
+            elif kind == "cnt" and value.is_reg:
+                out.add(value.value)
+        if pc == latch.pc:
+            break
+        pc = ins.next_pc
+    return tuple(sorted(a for a in out if 0x18 <= a <= 0xFF))
 
 
 def _register(addr: int) -> bool:

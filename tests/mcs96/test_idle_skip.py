@@ -115,3 +115,41 @@ def test_rewriting_an_idle_loop_body_is_seen():
     cpu.write8(0x32, 1)
     cpu.run_until(50_100)
     assert cpu.pc == 0x2086
+
+
+def _ran(cpu: Cpu) -> int:
+    return cpu.instructions - cpu.skipped_instructions
+
+
+def _interrupted_wait(skip: bool) -> tuple[Cpu, list[int], list]:
+    """``wait: JBC 30H,0,wait`` with an ISR that changes a register the loop never looks at
+    (``INC 40H; RET``): per interrupt, the instructions the emulator ran, and the trace."""
+    cpu = Cpu(register_fill=0)
+    cpu.skip_idle_loops = skip
+    prog = SP_INIT + [0xB1, 0x01, 0x08, 0xFB]  # LDB INT_MASK,#1; EI
+    wait = 0x2080 + len(prog)
+    cpu.load(0x2080, bytes(prog + [0x30, 0x30, 0xFD]))  # wait: JBC 30H,0,wait
+    cpu.load(0x3000, bytes([0x07, 0x40, 0xF0]))  # ISR: INC 40H; RET
+    cpu.load(0x2000, bytes([0x00, 0x30]))
+    cpu.run_until(2000)
+    ran, trace = [], []
+    for n in range(12):
+        before = _ran(cpu)
+        cpu.request_interrupt(0)
+        cpu.run_until(2000 + 997 * (n + 1))
+        ran.append(_ran(cpu) - before)
+        trace.append((cpu.states, cpu.pc, cpu.psw, bytes(cpu.regs)))
+        assert cpu.pc in (wait, wait + 3)
+    return cpu, ran, trace
+
+
+def test_a_proven_fixed_point_is_skipped_again_at_the_first_latch_after_an_interrupt():
+    on, ran_on, trace_on = _interrupted_wait(True)
+    _, ran_off, trace_off = _interrupted_wait(False)
+    assert trace_on == trace_off  # exact
+    assert on.read16(0x40) == 12
+    # the ISR's two instructions, the JBC the interrupt returned to (the latch: it skips at
+    # once, the loop's register and the PSW being those of the proven fixed point) and the
+    # one that ends the slice; without the proven state it took a second round to re-prove
+    assert ran_on == [4] * 12
+    assert ran_off[0] > 100
