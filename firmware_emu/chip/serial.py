@@ -65,7 +65,9 @@ class SerialPort:
         self.mode0_input: deque[int] = deque()
         self._tx_listeners: list[Callable[[int, int, int, int], None]] = []
         self.sent: list[tuple[int, int]] = []  # (state TI was set, byte), for tests/traces
-        self._events: list = []  # pending TI/RI events, cancelled by a reset
+        self._events: list = []  # pending RI events (and any fired ones), cancelled by a reset
+        self._ti_event = None  # the TI event, made once and re-armed for every frame
+        self._prune_at = 8
 
     def reset(self, state: int) -> None:
         self.sp_con = 0
@@ -78,10 +80,17 @@ class SerialPort:
         for event in self._events:
             event.cancel()
         self._events = []
+        if self._ti_event is not None:
+            self._ti_event.cancel()
 
-    def _at(self, state: int, callback, *args, name: str) -> None:
-        self._events = [e for e in self._events if e.pending]
-        self._events.append(self.chip.at_state(state, callback, *args, name=name))
+    def _at(self, state: int, callback, *args, name: str):
+        events = self._events
+        if len(events) > self._prune_at:  # drop those that ran (a reset cancels the rest)
+            events[:] = [e for e in events if e.pending]
+            self._prune_at = max(8, 2 * len(events))  # (a frame's bytes may all be pending)
+        event = self.chip.at_state(state, callback, *args, name=name)
+        events.append(event)
+        return event
 
     def connect_tx(self, listener: Callable[[int, int, int, int], None]) -> None:
         """``listener(byte, ninth_bit, start_ps, end_ps)`` for every transmitted frame, called
@@ -147,7 +156,15 @@ class SerialPort:
         end_state = -(-end_x // XTAL_PER_STATE)
         self.tx_busy_until = end_state
         self._tx_data_until = ti_state
-        self._at(ti_state, self._tx_done, data, name="serial TI")
+        # One TI is pending at most: a write is accepted only once the last one's data bits
+        # are out, and TI comes then, before any instruction that starts there.
+        ti = self._ti_event
+        if ti is not None and not ti.pending:
+            self.chip.rearm_at_state(ti, ti_state, data)
+        else:
+            if ti is not None:
+                self._events.append(ti)  # (never so: kept for a reset to cancel all the same)
+            self._ti_event = self.chip.at_state(ti_state, self._tx_done, data, name="serial TI")
         clock = self.chip.clock
         start_ps = clock.states_to_ps(-(-start_x // XTAL_PER_STATE))
         for listener in self._tx_listeners:

@@ -962,10 +962,9 @@ class _Semantics:
     # --- PSW and control ------------------------------------------------------------------
     @staticmethod
     def sem_pushf(g: _Gen, ins: Instr):
-        g.set("noirq", "Z", "N", "V", "VT", "C", "I", "ST", "IM")
+        g.set("noirq", "Z", "N", "V", "VT", "C", "I", "ST", "IM", "irq")
         g.push("get_psw()", facts.EXT_ADDERS["ret"])
-        g.emit("Z = N = V = VT = C = I = ST = IM = 0")
-        g.emit("upd_irq()")
+        g.emit("Z = N = V = VT = C = I = ST = IM = irq = 0")  # (upd_irq with I = 0)
         g.emit("noirq = states + n")
         g.next()
 

@@ -1,6 +1,6 @@
-"""The A/D end of conversion, the PWM reload and the HSO match each reuse one event object
-(rearmed for every conversion, reload, CAM entry): a restart moves it, a reset cancels it,
-and every later use still happens at its exact state."""
+"""The A/D end of conversion, the PWM reload, the HSO match and the serial TI each reuse one
+event object (rearmed for every conversion, reload, CAM entry, frame): a restart moves it, a
+reset cancels it, and every later use still happens at its exact state."""
 
 from firmware_emu.chip import regs
 from firmware_emu.chip.adc import CONVERSION_STATES
@@ -97,3 +97,29 @@ def test_periodic_hso_entries_fire_at_their_exact_states_across_a_reset():
     assert len(after) == 10
     assert all(s == reset_state + 8 * t for s, _c, t in after)  # TIMER1 restarted
     assert [t for _s, _c, t in after] == [after[0][2] + 50 * k for k in range(10)]
+
+
+def test_serial_frames_back_to_back_reuse_one_ti_event_each_on_time():
+    chip, _sym = chip_with("""
+START:  LD      SP, #0C0H
+        LDB     BAUD_RATE, #13H         ; bit = 64 * 20 XTAL periods
+        LDB     BAUD_RATE, #80H
+        LDB     SP_CON, #SP_MODE1
+        LD      30H, #3
+NEXT:   LDB     SBUF, 30H               ; the byte's value: the frames left
+WAIT:   JBC     SP_STAT, SP_STAT_TI, WAIT
+        DJNZ    30H, NEXT
+IDLE:   SJMP    IDLE
+""")
+    chip.run(200)
+    first = chip.serial._ti_event
+    assert first is not None
+    chip.run(20_000)
+    assert chip.serial._ti_event is first  # one event, re-armed for each frame
+    sent = chip.serial.sent
+    assert [byte for _s, byte in sent] == [3, 2, 1]
+    # written at once after TI, a frame waits for the stop bit before it: the TIs are one
+    # frame (10 bits of 1280 XTAL periods, 4266 2/3 states) apart, on the first state after
+    gaps = [b - a for (a, _), (b, _) in zip(sent, sent[1:], strict=False)]
+    assert all(g in (4266, 4267) for g in gaps)
+    assert sent[2][0] - sent[0][0] in (8533, 8534)  # 2 frames = 25600 XTAL periods, rounded up
