@@ -69,11 +69,13 @@ from importlib import resources
 from pathlib import Path
 
 import can
+import numpy as np
 
 from bus.canopen import NmtState, State402
 
 from .clock import Clock
 from .kinematics import BasePose
+from .manipulability import xz_condition_number
 from .master import (
     Drive402,
     EmcyReceived,
@@ -212,6 +214,12 @@ class MainController:
         self.on_period = on_period
         self.record_series = record_series
         self.series: list[dict] = []
+        # rows of the series still to get their "cn", and the joint targets it is of: with no
+        # on_period to see each row at once, the C.N. is computed for all of them in one
+        # vectorised call at the end of the run (about 2 us a row instead of 250; the same
+        # numbers, element by element)
+        self._cn_rows: list[dict] = []
+        self._cn_qs: list[tuple[float, ...]] = []
         self.master = Master(bus, clock, sdo_timeout_s=loop.sdo_timeout_s,
                              sdo_retries=loop.sdo_retries)
         self.joint_eds = joint_eds if joint_eds is not None else default_eds("joint.eds")
@@ -423,7 +431,13 @@ class MainController:
                                       "not operation enabled")
 
     def _record(self, res: PeriodResult, t_clock: float, truth) -> dict:
-        row = res.row(self.motion.robot, self.motion.trajectory.plan.settings.cn_measure)
+        if self.on_period is None:
+            row = res.row()
+            row["cn"] = None  # (its column's place; _fill_cn sets it)
+            self._cn_rows.append(row)
+            self._cn_qs.append(res.arm.q_rad)
+        else:
+            row = res.row(self.motion.robot, self.motion.trajectory.plan.settings.cn_measure)
         row["mode"] = MODE_NUMBERS[res.reference.mode]
         row["clock_s"] = t_clock
         if truth is not None:
@@ -464,9 +478,24 @@ class MainController:
         except MasterError as exc:
             r.status = "fault"
             r.faults.append(str(exc))
+        finally:
+            self._fill_cn()
         self.safe_stop()
         self._finish()
         return r
+
+    def _fill_cn(self) -> None:
+        """Give the recorded rows their C.N. (the arm's joint targets in force, as
+        :meth:`PeriodResult.row` computes it)."""
+        rows, qs = self._cn_rows, self._cn_qs
+        if not rows:
+            return
+        mc = self.motion
+        cns = np.atleast_1d(xz_condition_number(mc.robot, np.array(qs, dtype=float),
+                                                mc.trajectory.plan.settings.cn_measure))
+        for row, cn in zip(rows, cns.tolist(), strict=True):
+            row["cn"] = cn
+        self._cn_rows, self._cn_qs = [], []
 
     def _loop(self, max_time_s, progress) -> str:
         m, mc, r = self.master, self.motion, self.result

@@ -260,3 +260,20 @@ def test_wheel_slip_is_invisible_to_the_odometry(tmp_path, two_runs):
     assert abs(last["base_heading_rad"] - last["base_cmd_heading_rad"]) < 1e-3
     clean = two_runs[0].summary["heading_error_max_rad"]
     assert s["heading_error_max_rad"] > 5 * clean
+
+
+def test_the_cn_of_each_row_is_the_same_computed_at_once_or_at_the_end(two_runs, tmp_path):
+    # no on_period: the series gets its C.N. in one vectorised call at the end of the run;
+    # with one, each row has it when the callback sees it; the numbers are the same
+    setup = prepare(_opts(tmp_path))
+    seen = []
+    setup.controller.on_period = lambda res, row: seen.append(row["cn"])
+    eager = run_experiment(setup.opts, setup)
+    deferred = two_runs[0]
+    a, b = deferred.controller.series, eager.controller.series
+    assert len(a) == len(b) > 20
+    assert [list(r) for r in a] == [list(r) for r in b]  # the same columns, in order
+    assert [r["cn"] for r in a] == [r["cn"] for r in b] == seen
+    assert all(isinstance(r["cn"], float) and r["cn"] >= 1.0 for r in a)
+    assert ((deferred.out_dir / "timeseries.csv").read_bytes()
+            == (eager.out_dir / "timeseries.csv").read_bytes())
