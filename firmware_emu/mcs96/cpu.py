@@ -204,6 +204,8 @@ def skip_idle(loop_id, end):
                 PARK[0] = rec[2]
                 PARK[1] = nirq
                 return k * period
+            rec[0] = None  # (the slice ends within an iteration: the pair check starts afresh)
+            return 0
     snap = (R[24:], Z, N, V, VT, C, I, ST, IM, IP, nirq if rec[3] else slice)
     if rec[0] == snap:
         period = end - rec[1]
