@@ -72,9 +72,10 @@ class _Gen:
     """
 
     def __init__(self, ins: Instr, bus, loop_id: int | None = None,
-                 params: list[int] | None = None):
+                 params: list[int] | None = None, exits: int = 0):
         self.ins = ins
         self.loop_id = loop_id
+        self.exits = exits  # EXIT_TAKEN / EXIT_FALL: this jump leaves an idle loop's body
         self.ws = bus.wait_states
         self.page_type = bus.page_type
         self.params: list[int] = [] if params is None else params  # shared within a block
@@ -329,7 +330,11 @@ class _Gen:
         self.set("pc")
         self.emit(f"if {cond}:")
         self.emit(f"    pc = {self.P(target)}")
+        if self.exits & EXIT_TAKEN:
+            self.emit("    EXITS[0] += 1")
         self.emit(f"    return {self.taken(op.states_alt - op.states)}")
+        if self.exits & EXIT_FALL:
+            self.emit("EXITS[0] += 1")
         self.emit(f"pc = {self.P(self.ins.next_pc)}")
 
     def taken(self, extra: int) -> str:
@@ -376,14 +381,18 @@ def _counted(lines: list[str], done: int) -> list[str]:
 BLOCK_ENDS = frozenset({"sjmp", "ljmp", "br", "scall", "lcall", "ret", "trap", "rst"})
 #: Conditional jumps (their static target is the last operand).
 CONDITIONAL = frozenset({"jcc", "jbc", "jbs", "djnz"})
+#: Jumps that leave an idle loop's body (``exits``): the taken path of a jump in the body
+#: other than the latch, the fall-through of a conditional latch.  Each counts in ``EXITS``,
+#: so that two latches with no exit in between are known to be consecutive iterations.
+EXIT_TAKEN, EXIT_FALL = 1, 2
 #: The longest block (instructions); longer runs are split.
 MAX_BLOCK = 32
 
 _NS = re.compile(r"\bNS\b")
 
 
-def generate_block(instrs: list[Instr], bus, loop_ids: list[int | None]
-                   ) -> tuple[str, list[int]]:
+def generate_block(instrs: list[Instr], bus, loop_ids: list[int | None],
+                   exits: list[int] | None = None) -> tuple[str, list[int]]:
     """Like :func:`generate`, for a run of instructions executed by one closure.
 
     Every instruction but the last falls through to the next, or is a conditional jump
@@ -394,14 +403,15 @@ def generate_block(instrs: list[Instr], bus, loop_ids: list[int | None]
     between two single-instruction closures.  The last instruction returns its own states.  So
     every instruction sees ``states`` and ``pc`` as it would alone, and the state count, the
     order of side effects and the interrupt boundaries are the same.  ``loop_ids[k]`` marks
-    instruction k as an idle-loop latch (its taken path may skip iterations).
+    instruction k as an idle-loop latch (its taken path may skip iterations), ``exits[k]`` as
+    a jump out of an idle loop's body (:data:`EXIT_TAKEN`, :data:`EXIT_FALL`).
     """
     params: list[int] = []
     nonlocal_: set[str] = {"states", "icount"}
     ns_values: list[int] = []
     pieces = []  # per instruction: (lines, dynamic states, pure)
     for k, ins in enumerate(instrs):
-        g = _Gen(ins, bus, loop_ids[k], params)
+        g = _Gen(ins, bus, loop_ids[k], params, exits[k] if exits else 0)
         getattr(_Semantics, "sem_" + ins.op.sem)(g, ins)
         ns_values.append(g.static_states)
         nonlocal_ |= g.nonlocal_
@@ -531,14 +541,16 @@ def _live_flags_only(lines: list[str]) -> list[str]:
     return out
 
 
-def generate(ins: Instr, bus, loop_id: int | None = None) -> tuple[str, list[int]]:
+def generate(ins: Instr, bus, loop_id: int | None = None, exits: int = 0
+             ) -> tuple[str, list[int]]:
     """Return (source of a factory ``mk(p0, ..., NS)``, its argument values) for ``ins``.
 
     ``bus`` supplies the page types and wait states of the external memory (the CPU flushes
     its code cache whenever the memory map changes).  ``loop_id`` marks ``ins`` as the latch
-    of a provably idle loop (see :mod:`.idle`): its taken path may skip whole iterations.
+    of a provably idle loop (see :mod:`.idle`): its taken path may skip whole iterations;
+    ``exits`` as a jump out of such a loop's body.
     """
-    g = _Gen(ins, bus, loop_id)
+    g = _Gen(ins, bus, loop_id, exits=exits)
     getattr(_Semantics, "sem_" + ins.op.sem)(g, ins)
     return g.source(), [*g.params, g.static_states]
 
@@ -927,6 +939,8 @@ class _Semantics:
     def sem_sjmp(g: _Gen, ins: Instr):
         g.set("pc")
         g.emit(f"pc = {g.P(ins.values[0])}")
+        if g.exits & EXIT_TAKEN:
+            g.emit("EXITS[0] += 1")
         if g.loop_id is not None:
             g.returns = True
             g.emit(f"return {g.taken(0)}")

@@ -206,7 +206,7 @@ def skip_idle(loop_id, end):
                 return k * period
             rec[0] = None  # (the slice ends within an iteration: the pair check starts afresh)
             return 0
-    snap = (R[24:], Z, N, V, VT, C, I, ST, IM, IP, nirq if rec[3] else slice)
+    snap = (R[24:], Z, N, V, VT, C, I, ST, IM, IP, nirq if rec[3] else slice, EXITS[0])
     if rec[0] == snap:
         period = end - rec[1]
         k = (stop - 1 - end) // period
@@ -361,7 +361,7 @@ class Cpu:
         }
         # Per idle loop: [last snapshot, state count at its end, (head, end, latch pc),
         # reads registers only (its fixed point outlives a run slice), instructions in one
-        # iteration].
+        # iteration, its footprint's getter, the proven fixed point (state, period) or None].
         self._loops: list[list] = []
         self._latches: dict[int, int] = {}  # latch pc -> its record in _loops
         #: Compiled blocks of more than one instruction: first address -> last byte.
@@ -377,6 +377,11 @@ class Cpu:
         env["SKIPPED"] = self._skipped
         self._park = [None, 0]  # the parked loop's (head, end, latch pc), nirq at its skip
         env["PARK"] = self._park
+        #: Jumps taken out of idle loops' bodies so far (codegen.EXIT_TAKEN / EXIT_FALL): in
+        #: the snapshot, so that a loop left and entered again between two latches never
+        #: passes for two consecutive iterations.
+        self._exits = [0]
+        env["EXITS"] = self._exits
         self._attach_sfr_env()
         for name, src in _RUNTIME.items():
             env[name] = codegen.bind(codegen.compile_function(src, name), env, self._cells)
@@ -404,6 +409,13 @@ class Cpu:
     def _get(self, name: str):
         return self._cells[name].cell_contents
 
+    def _touch(self) -> None:
+        """State changed from outside (a register, memory, PC, PSW, a reset): not parked, and no
+        idle loop may take its next latch for the iteration after its last one."""
+        self._park[0] = None
+        for rec in self._loops:
+            rec[0] = None
+
     def _set(self, name: str, value) -> None:
         self._cells[name].cell_contents = value
 
@@ -413,7 +425,7 @@ class Cpu:
 
     @pc.setter
     def pc(self, value: int) -> None:
-        self._park[0] = None
+        self._touch()
         self._set("pc", value & 0xFFFF)
 
     @property
@@ -423,7 +435,7 @@ class Cpu:
 
     @psw.setter
     def psw(self, value: int) -> None:
-        self._park[0] = None
+        self._touch()
         self._env["set_psw"](value & 0xFFFF)
 
     @property
@@ -445,7 +457,7 @@ class Cpu:
 
     @sp.setter
     def sp(self, value: int) -> None:
-        self._park[0] = None
+        self._touch()
         self._rw[facts.SP_ADDR >> 1] = value & 0xFFFF
 
     def request_interrupt(self, level: int) -> None:
@@ -471,13 +483,13 @@ class Cpu:
         return self._env["rd16"](addr)
 
     def write8(self, addr: int, value: int) -> None:
-        self._park[0] = None
+        self._touch()
         self._env["wr8"](addr & 0xFFFF, value & 0xFF)
 
     def write16(self, addr: int, value: int) -> None:
         addr &= 0xFFFF
         value &= 0xFFFF
-        self._park[0] = None
+        self._touch()
         if addr & 1:
             self.write8(addr, value & 0xFF)
             self.write8((addr + 1) & 0xFFFF, value >> 8)
@@ -570,7 +582,7 @@ class Cpu:
     def load(self, addr: int, data: bytes) -> None:
         """Place ``data`` at ``addr``: below 100H into the register file, else into external
         memory (whatever its type, as a programmer would)."""
-        self._park[0] = None
+        self._touch()
         data = bytes(data)
         if addr < 0x100:
             n = min(len(data), 0x100 - addr)
@@ -644,6 +656,8 @@ class Cpu:
         if loop_id is not None:
             return loop_id
         if idle.is_latch_candidate(ins) and idle.qualifies(ins, self.decode_at, self.is_stable):
+            # code compiled over the body before the loop was known does not count its exits
+            self._drop_code(ins.values[-1], ins.pc)
             loop_id = len(self._loops)
             regs = idle.footprint(ins, self.decode_at)
             self._loops.append([None, 0, (ins.values[-1], ins.next_pc, ins.pc),
@@ -653,13 +667,31 @@ class Cpu:
             self._latches[ins.pc] = loop_id
         return loop_id
 
+    def _exit_flags(self, ins: Instr) -> int:
+        """Whether ``ins`` leaves the body of a known idle loop: a jump in it other than its
+        latch (codegen.EXIT_TAKEN), or its latch if that is conditional (EXIT_FALL)."""
+        if ins.op.sem not in idle.JUMPS or not self._latches:
+            return 0
+        flags = 0
+        for loop_id in self._latches.values():
+            head, end, latch = self._loops[loop_id][2]
+            if head <= ins.pc < end:
+                if ins.pc != latch:
+                    flags |= codegen.EXIT_TAKEN
+                elif ins.op.sem in codegen.CONDITIONAL:
+                    flags |= codegen.EXIT_FALL
+        return flags
+
     def _compile_at(self, pc: int):
         instrs = self._block_at(pc)
         if len(instrs) == 1:
-            src, params = codegen.generate(instrs[0], self.memory, self._loop_id(instrs[0]))
+            loop_id = self._loop_id(instrs[0])
+            src, params = codegen.generate(instrs[0], self.memory, loop_id,
+                                           self._exit_flags(instrs[0]))
         else:
             loop_ids = [self._loop_id(ins) for ins in instrs]
-            src, params = codegen.generate_block(instrs, self.memory, loop_ids)
+            exits = [self._exit_flags(ins) for ins in instrs]
+            src, params = codegen.generate_block(instrs, self.memory, loop_ids, exits)
             self._mark_targets(instrs)
         code = codegen.compile_function(src, "mk")
         mk = self._factories.get(code)
@@ -743,7 +775,7 @@ class Cpu:
     # --- execution ------------------------------------------------------------------------
     def reset(self) -> None:
         """Chip reset: PC = 2080H, PSW = 0 (flags, I, INT_MASK), INT_PENDING = 0."""
-        self._park[0] = None
+        self._touch()
         self._set("pc", facts.RESET_PC)
         self._env["set_psw"](0)
         self._set("IP", 0)

@@ -38,7 +38,8 @@ PURE_SEMS = frozenset({
     "mul", "divu", "div", "clr", "not", "neg", "inc", "dec", "ext", "shl", "shr", "shra",
     "norml", "nop", "clrc", "setc", "clrvt", "jcc", "jbc", "jbs", "sjmp", "ljmp",
 })
-_JUMPS = frozenset({"jcc", "jbc", "jbs", "sjmp", "ljmp"})
+#: Jumps allowed in an idle loop (the latch, and exits from the body).
+JUMPS = frozenset({"jcc", "jbc", "jbs", "sjmp", "ljmp"})
 _NO_DEST = frozenset({"cmp", "jcc", "jbc", "jbs", "sjmp", "ljmp", "nop", "clrc", "setc",
                       "clrvt"})
 MAX_BODY = 8
@@ -47,7 +48,7 @@ _SIZE = {"B": 1, "W": 2, "L": 4, "aB": 1, "aW": 2}
 
 def is_latch_candidate(ins: Instr) -> bool:
     """A jump to itself or backwards."""
-    if ins.op.sem not in _JUMPS:
+    if ins.op.sem not in JUMPS:
         return False
     target = ins.values[-1]
     return target <= ins.pc and ins.pc - target < 64
@@ -138,7 +139,7 @@ def _pure(ins: Instr, head: int, end: int, stable: Callable[[int], bool]) -> boo
     op = ins.op
     if op.sem not in PURE_SEMS:
         return False
-    if op.sem in _JUMPS:
+    if op.sem in JUMPS:
         target = ins.values[-1]
         if ins.pc != end - ins.length and head <= target < end:
             return False  # a jump inside the body other than the latch

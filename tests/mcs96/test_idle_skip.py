@@ -153,3 +153,39 @@ def test_a_proven_fixed_point_is_skipped_again_at_the_first_latch_after_an_inter
     # one that ends the slice; without the proven state it took a second round to re-prove
     assert ran_on == [4] * 12
     assert ran_off[0] > 100
+
+
+def _left_and_entered_again() -> bytes:
+    """A loop whose iteration leaves it every second round for code that puts its register
+    back as it was: at two latches in a row the state is the same, but they are not two
+    iterations in a row (the loop is no fixed point)."""
+    prog = [0x17, 0x30]  # 2080 head: INCB 30H
+    prog += [0x39, 0x30, 0x02]  # 2082 JBS 30H,1,out (2087)
+    prog += _sjmp(0x2085, 0x2080)  # 2085 SJMP head (the latch)
+    prog += [0xB1, 0x00, 0x30]  # 2087 out: LDB 30H,#0
+    prog += _sjmp(0x208A, 0x2080)  # 208A SJMP head
+    return bytes(prog)
+
+
+def _final(skip: bool, program: bytes, poke=None) -> tuple:
+    cpu = Cpu(register_fill=0)
+    cpu.skip_idle_loops = skip
+    cpu.load(0x2080, program)
+    if poke is not None:
+        cpu.run_until(poke[0])
+        cpu.write8(0x30, cpu.read8(0x30) ^ poke[1])
+    cpu.run_until(10_000)
+    return cpu.states, cpu.pc, cpu.psw, bytes(cpu.regs), cpu.instructions
+
+
+def test_a_loop_left_and_entered_again_is_no_fixed_point():
+    program = _left_and_entered_again()
+    assert _final(True, program) == _final(False, program)
+
+
+@pytest.mark.parametrize("when", [29, 33, 41, 53, 58])
+def test_a_register_written_from_outside_between_two_latches_proves_nothing(when):
+    # XORB 30H,#1 ; SJMP loop -- 30H toggles: no fixed point; a write that toggles it back
+    # between two latches must not make the second look like the iteration after the first
+    program = bytes([0x95, 0x01, 0x30, *_sjmp(0x2083, 0x2080)])
+    assert _final(True, program, (when, 1)) == _final(False, program, (when, 1))
