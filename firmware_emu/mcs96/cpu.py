@@ -657,7 +657,8 @@ class Cpu:
             return loop_id
         if idle.is_latch_candidate(ins) and idle.qualifies(ins, self.decode_at, self.is_stable):
             # code compiled over the body before the loop was known does not count its exits
-            self._drop_code(ins.values[-1], ins.pc)
+            # (the code only: another loop over these bytes keeps its record)
+            self._drop_code(ins.values[-1], ins.pc, loops=False)
             loop_id = len(self._loops)
             regs = idle.footprint(ins, self.decode_at)
             self._loops.append([None, 0, (ins.values[-1], ins.next_pc, ins.pc),
@@ -723,10 +724,10 @@ class Cpu:
         else:
             self._drop_code(start, end)
 
-    def _drop_code(self, start: int, end: int, blocks: bool = True) -> None:
+    def _drop_code(self, start: int, end: int, blocks: bool = True, loops: bool = True) -> None:
         """Bytes ``start..end`` changed: forget the compiled instructions that cover any of
-        them (an instruction is at most 7 bytes long; a block is listed in ``_blocks``) and
-        re-check idle loops over them."""
+        them (an instruction is at most 7 bytes long; a block is listed in ``_blocks``) and,
+        with ``loops``, re-check idle loops over them."""
         code, lengths, miss = self._code, self._lengths, self._miss
         for q in range(start - 6, end + 1):
             p = q & 0xFFFF  # code wraps round the top of memory
@@ -735,7 +736,7 @@ class Cpu:
                 code[p] = miss
         if blocks and self._blocks:
             self._drop_blocks(start, end)
-        if self._loops:
+        if loops and self._loops:
             self._drop_loops(start, end)
 
     def _drop_blocks(self, start: int, end: int) -> None:
