@@ -180,20 +180,23 @@ def step1():
     return states - start
 """,
     # Called by an idle loop's latch when it jumps back; returns the states to skip (see
-    # mcs96.idle).  Two consecutive latches with the same state (the register file and the
-    # PSW, in one run slice, or for a register-only loop with no interrupt entry in between)
-    # prove a fixed point: an iteration from that state ends in it, ``period`` states later.
-    # That is a fact about the code, so a register-only loop keeps it (rec[6], the state cut
-    # down to the registers the loop reads or writes and the PSW) and skips again at once
-    # whenever its latch finds that state, after an interrupt too.  The snapshot holds the
-    # flags one by one (the PSW they make up, unpacked).
+    # mcs96.idle).  The state an iteration depends on and changes is the loop's footprint
+    # registers and the PSW (``key``; the flags one by one, the PSW they make up, unpacked).
+    # Two latches with the same key and the same tag -- no interrupt entry between them (for a
+    # register-only loop) or the same run slice (for one that reads stable devices), and no
+    # jump out of a loop's body (EXITS) -- are two consecutive iterations, so they prove a
+    # fixed point: an iteration from that state ends in it, ``period`` states later.  That is
+    # a fact about the code, so a register-only loop keeps it (rec[6]) and skips again at once
+    # whenever its latch finds that state, after an interrupt too.  (Outside writes reset the
+    # pair: Cpu._touch.)
     "skip_idle": """
 def skip_idle(loop_id, end):
     nonlocal icount
     rec = LOOPS[loop_id]
+    key = (rec[5](R), Z, N, V, VT, C, I, ST, IM, IP)
     if rec[3]:
         proven = rec[6]
-        if proven is not None and proven[0] == (rec[5](R), Z, N, V, VT, C, I, ST, IM, IP):
+        if proven is not None and proven[0] == key:
             period = proven[1]
             k = (stop - 1 - end) // period
             if k > 0:
@@ -206,7 +209,7 @@ def skip_idle(loop_id, end):
                 return k * period
             rec[0] = None  # (the slice ends within an iteration: the pair check starts afresh)
             return 0
-    snap = (R[24:], Z, N, V, VT, C, I, ST, IM, IP, nirq if rec[3] else slice, EXITS[0])
+    snap = (key, nirq if rec[3] else slice, EXITS[0])
     if rec[0] == snap:
         period = end - rec[1]
         k = (stop - 1 - end) // period
@@ -216,7 +219,7 @@ def skip_idle(loop_id, end):
             icount += k * rec[4]
             SKIPPED[1] += k * rec[4]
             if rec[3]:
-                rec[6] = ((rec[5](R), Z, N, V, VT, C, I, ST, IM, IP), period)
+                rec[6] = (key, period)
                 PARK[0] = rec[2]
                 PARK[1] = nirq
             return k * period

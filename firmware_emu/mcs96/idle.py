@@ -9,19 +9,21 @@ backward jump (the *latch*) targeting that head, and every instruction in it
 * writes only plain register RAM (never an SFR, external memory or the stack);
 * is a pure register operation or a jump that either leaves the loop or is the latch.
 
-Such a loop's iteration is a deterministic function of the register file, the PSW and the
-stable inputs.  The CPU (``Cpu._skip_idle``) compares the state after two consecutive iterations
-taken in the same run slice with no interrupt entry in between; if they are equal the loop is at
-a fixed point and every further iteration is identical until the next event, so it adds the
-states of the whole number of iterations that end before the slice ends.  A loop that reads
-only registers (:func:`register_only`) keeps its fixed point from one slice to the next: only an
-interrupt or a register write can change what it reads, and both change the compared state (the
-register file, the PSW and INT_PENDING; an interrupt entry is counted), so such a loop is
-re-checked only when they do.  A fixed point once proven is a fact about the code: a
-register-only loop whose latch finds the same state again (its :func:`footprint` registers and
-the PSW: all an iteration reads or writes), after an interrupt or a visit elsewhere, skips at
-once with the period it was proven with.  The instructions that follow run normally, so
-results are identical with skipping on or off.
+Such a loop's iteration is a deterministic function of the registers it reads, the PSW and
+the stable inputs, and changes nothing but the registers it writes (together its
+:func:`footprint`).  At each latch the CPU (``skip_idle`` in ``mcs96.cpu``) compares that
+state with the one at the loop's previous latch; two latches are two consecutive iterations
+when no jump left the loop's body in between (the exits count, ``Cpu._exits``), nothing wrote
+the CPU's state from outside (``Cpu._touch``), no interrupt was entered, and, for a loop that
+reads stable devices, the run slice is the same.  Equal states there are a fixed point: every
+further iteration is identical until the next event, so it adds the states of the whole number
+of iterations that end before the slice ends.  A loop that reads only registers
+(:func:`register_only`) keeps its fixed point from one slice to the next: only an interrupt or
+a register write can change what it reads.  A fixed point once proven is a fact about the
+code: a register-only loop whose latch finds the same state again, after an interrupt or a
+visit elsewhere, skips at once with the period it was proven with.  The instructions that
+follow run normally, so results are identical with skipping on or off
+(``tests/mcs96/test_idle_fuzz.py`` holds it to that over random loops).
 """
 
 from __future__ import annotations
