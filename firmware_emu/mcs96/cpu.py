@@ -194,38 +194,34 @@ def skip_idle(loop_id, end):
     nonlocal icount
     rec = LOOPS[loop_id]
     key = (rec[5](R), Z, N, V, VT, C, I, ST, IM, IP)
-    if rec[3]:
-        proven = rec[6]
-        if proven is not None and proven[0] == key:
-            period = proven[1]
-            k = (stop - 1 - end) // period
-            if k > 0:
-                rec[1] = end + k * period
-                SKIPPED[0] += k * period
-                icount += k * rec[4]
-                SKIPPED[1] += k * rec[4]
-                PARK[0] = rec[2]
-                PARK[1] = nirq
-                return k * period
-            rec[0] = None  # (the slice ends within an iteration: the pair check starts afresh)
+    proven = rec[6] if rec[3] else None
+    if proven is not None and proven[0] == key:
+        period = proven[1]
+    else:
+        proven = None
+        snap = (key, nirq if rec[3] else slice, EXITS[0])
+        if rec[0] != snap:
+            rec[0] = snap
+            rec[1] = end
             return 0
-    snap = (key, nirq if rec[3] else slice, EXITS[0])
-    if rec[0] == snap:
         period = end - rec[1]
-        k = (stop - 1 - end) // period
-        if k > 0:
-            rec[1] = end + k * period
-            SKIPPED[0] += k * period
-            icount += k * rec[4]
-            SKIPPED[1] += k * rec[4]
-            if rec[3]:
-                rec[6] = (key, period)
-                PARK[0] = rec[2]
-                PARK[1] = nirq
-            return k * period
-    rec[0] = snap
-    rec[1] = end
-    return 0
+    k = (stop - 1 - end) // period
+    if k <= 0:  # the slice ends within the next iteration
+        if proven is None:
+            rec[1] = end
+        else:
+            rec[0] = None  # (the pair check starts afresh)
+        return 0
+    rec[1] = end + k * period
+    SKIPPED[0] += k * period
+    icount += k * rec[4]
+    SKIPPED[1] += k * rec[4]
+    if rec[3]:
+        if proven is None:
+            rec[6] = (key, period)
+        PARK[0] = rec[2]
+        PARK[1] = nirq
+    return k * period
 """,
     # Whether the CPU is parked: inside a register-only idle loop whose fixed point the last
     # skip proved, with no interrupt taken since and none pending.  Until something outside
