@@ -9,8 +9,15 @@ from __future__ import annotations
 import random
 
 import pytest
+from hypothesis import HealthCheck, given
+from hypothesis import strategies as st
 
+from firmware_emu.asm import assemble
 from firmware_emu.chip import N8097BH
+
+from ..deep import fuzz_settings
+from ..mcs96.test_idle_fuzz import _source as idle_source
+from ..mcs96.test_idle_fuzz import programs as idle_programs
 
 # LD SP,#00C0H; LDB INT_MASK,#80H (EXTINT); EI; CLRB 30H;
 # wait: JBC 30H,0,wait; INC 32H; CLRB 30H; SJMP wait
@@ -102,3 +109,39 @@ def test_where_the_last_run_ended_is_only_a_shortcut(seed):
     assert warm == _advances(True, seed)
     states = [s for s, _, _ in warm[0]]
     assert states == sorted(states) and states[-1] > 1500  # it ran, and never went back
+
+
+def _chip_history(skip: bool, program, plan) -> tuple:
+    chip = N8097BH()
+    cpu = chip.cpu
+    cpu.skip_idle_loops = skip
+    program.load_into(cpu)
+    chip.pc = 0x2080
+    entries = []
+    cpu.set_irq_hook(lambda level, states: entries.append((level, states)))
+    s = chip.scheduler
+    t = 0
+    for step_ps, action, settled in plan:
+        t += step_ps
+        if action == "event":
+            s.at(t + step_ps // 3, chip.interrupt, 0)  # an interrupt at a scheduler event
+        (s.run_until if settled else s.run_until_unsettled)(t)
+        if action == "outside":
+            chip.interrupt(0)  # between runs, as a host's mailbox write does
+        elif action == "poke":
+            chip.write8(0x32, chip.read8(0x32) ^ 1)
+    s.run_until(t + 1)
+    return entries, cpu.states, bytes(cpu.regs), cpu.pc, cpu.psw, cpu.instructions
+
+
+@fuzz_settings(60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(prog=idle_programs(), preset=st.tuples(*(st.integers(0, 7),) * 3),
+       plan=st.lists(st.tuples(st.sampled_from((300_000, 2_000_000, 11_000_000, 50_000_000)),
+                               st.sampled_from(("run", "event", "outside", "poke")),
+                               st.booleans()), min_size=1, max_size=30))
+def test_random_idle_loops_on_the_chip_defer_exactly(prog, preset, plan):
+    # the random loops of tests/mcs96/test_idle_fuzz.py on the chip, advanced by its scheduler
+    # (deferring while parked) and touched between runs: skipping on and off agree
+    loop, isr = prog
+    program = assemble(idle_source(loop, isr, preset), filename="idle_fuzz.a96")
+    assert _chip_history(True, program, plan) == _chip_history(False, program, plan)

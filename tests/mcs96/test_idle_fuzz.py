@@ -16,10 +16,11 @@ from firmware_emu.mcs96 import Cpu
 from ..deep import fuzz_settings
 
 REGS = ("30H", "32H", "34H")
-BODY_OPS = (
-    "INCB {r}", "DECB {r}", "LDB {r}, #{k}", "XORB {r}, #{k}", "ANDB {r}, #{k}",
-    "ORB {r}, {r2}", "CMPB {r}, #{k}", "ADDB {r}, {r2}", "CLRB {r}", "NOP",
-)
+# operations that come to a fixed point (each three times, so that many loops do) and some
+# that never do
+_SETTLING = ("LDB {r}, #{k}", "ANDB {r}, #{k}", "ORB {r}, {r2}", "CMPB {r}, #{k}",
+             "CLRB {r}", "NOP")
+BODY_OPS = _SETTLING * 3 + ("INCB {r}", "DECB {r}", "XORB {r}, #{k}", "ADDB {r}, {r2}")
 EXITS = ("JBS {r}, {b}, OUT", "JBC {r}, {b}, OUT", "JE OUT", "JNE OUT", "JC OUT")
 LATCHES = ("SJMP HEAD", "JNE HEAD", "JE HEAD", "JBC {r}, {b}, HEAD")
 ISRS = ("INCB 40H", "LDB {r}, #{k}", "XORB {r}, #{k}", "NOP", "CLRB {r}")
