@@ -16,6 +16,7 @@ from firmware_emu.asm import assemble
 from firmware_emu.chip import N8097BH
 
 from ..deep import fuzz_settings
+from ..mcs96.test_idle_fuzz import BODY_OPS
 from ..mcs96.test_idle_fuzz import _source as idle_source
 from ..mcs96.test_idle_fuzz import programs as idle_programs
 
@@ -134,8 +135,16 @@ def _chip_history(skip: bool, program, plan) -> tuple:
     return entries, cpu.states, bytes(cpu.regs), cpu.pc, cpu.psw, cpu.instructions
 
 
+# besides registers, the chip's loops read SFRs: stable ones (IOS0, IOS1, AD_RESULT, SP_STAT,
+# HSI_STATUS: they change only at the chip's events; IOS1 and SP_STAT clear flags when read)
+# and TIMER1, which is not (a loop that reads it is never skipped)
+CHIP_OPS = BODY_OPS + ("LDB {r}, 15H", "LDB {r}, 16H", "LDB {r}, 03H", "LDB {r}, 11H",
+                       "LDB {r}, 06H", "LDB {r}, 0AH", "JBS 16H, {b}, OUT")
+AD_START = "      LDB 02H, #08H          ; AD_COMMAND: convert channel 0 (ends at an event)\n"
+
+
 @fuzz_settings(60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(prog=idle_programs(), preset=st.tuples(*(st.integers(0, 7),) * 3),
+@given(prog=idle_programs(CHIP_OPS), preset=st.tuples(*(st.integers(0, 7),) * 3),
        plan=st.lists(st.tuples(st.sampled_from((300_000, 2_000_000, 11_000_000, 50_000_000)),
                                st.sampled_from(("run", "event", "outside", "poke")),
                                st.booleans()), min_size=1, max_size=30))
@@ -143,5 +152,5 @@ def test_random_idle_loops_on_the_chip_defer_exactly(prog, preset, plan):
     # the random loops of tests/mcs96/test_idle_fuzz.py on the chip, advanced by its scheduler
     # (deferring while parked) and touched between runs: skipping on and off agree
     loop, isr = prog
-    program = assemble(idle_source(loop, isr, preset), filename="idle_fuzz.a96")
+    program = assemble(idle_source(loop, isr, preset, AD_START), filename="idle_fuzz.a96")
     assert _chip_history(True, program, plan) == _chip_history(False, program, plan)

@@ -34,22 +34,22 @@ def _line(draw, menu):
 
 
 @st.composite
-def programs(draw):
-    body = draw(st.lists(st.one_of(_line(BODY_OPS), _line(EXITS)), min_size=0, max_size=4))
+def programs(draw, body_ops=BODY_OPS):
+    body = draw(st.lists(st.one_of(_line(body_ops), _line(EXITS)), min_size=0, max_size=4))
     mid = draw(st.integers(0, len(body)))  # where the outside code may come back in
     lines = ["HEAD:"]
     for n, line in enumerate(body):
         lines.append(("MID:  " if n == mid else "      ") + line)
     lines.append(("MID:  " if mid == len(body) else "      ") + draw(_line(LATCHES)))
-    out = draw(st.lists(_line(BODY_OPS), min_size=0, max_size=3))
+    out = draw(st.lists(_line(body_ops), min_size=0, max_size=3))
     back = draw(st.sampled_from(("HEAD", "MID")))
     lines += ["OUT:"] + ["      " + x for x in out] + [f"      SJMP {back}"]
     isr = draw(st.lists(_line(ISRS), min_size=1, max_size=2))
     return "\n".join(lines), "\n".join("      " + x for x in isr)
 
 
-def _source(loop: str, isr: str, preset: tuple[int, int, int]) -> str:
-    init = "\n".join(f"      LDB {r}, #{v}" for r, v in zip(REGS, preset, strict=True))
+def _source(loop: str, isr: str, preset: tuple[int, int, int], init: str = "") -> str:
+    init += "\n".join(f"      LDB {r}, #{v}" for r, v in zip(REGS, preset, strict=True))
     return f"""
       CSEG AT 2000H
       DCW ISR
