@@ -4,6 +4,8 @@ object 15's double buffer, MsgLst, remote frames, the interrupt register, status
 
 import can
 import pytest
+from hypothesis import example, given
+from hypothesis import strategies as st
 
 from bus.can_frame import CanFrame
 from bus.can_segment import CanSegment
@@ -12,6 +14,7 @@ from firmware_emu.board.i82527 import DECISIONS, I82527, bit_time_ps
 from firmware_emu.scheduler import Scheduler
 
 from ..bus.can_reference import frame_bits as ref_bits
+from ..deep import fuzz_settings
 from .can_driver import CONTROL, CPU_IF, INTERRUPT, STATUS, Driver
 
 BIT = 2_000_000
@@ -445,3 +448,87 @@ def test_a_data_frame_satisfies_a_pending_remote_request():
     f = drv.flags(3)
     assert f["NewDat"] and not f["TxRqst"] and drv.data(3) == b"\x0A\x0B"
     assert seg.frames == 1  # the remote frame never went out
+
+
+class _Uncached(I82527):
+    """The same model with the acceptance cache rebuilt for every frame."""
+
+    def can_received(self, time_ps, frame):
+        self._filters = None
+        super().can_received(time_ps, frame)
+
+
+# few objects and IDs, and frames often, so that objects, masks and frames meet
+_STD_IDS = (0x100, 0x123)
+_EXT_IDS = (0x1234567,)
+_KINDS = ("frame",) * 4 + ("id", "rx") * 2 + ("tx", "valid", "cfg", "mask")
+
+
+@st.composite
+def _action(draw):
+    kind = draw(st.sampled_from(_KINDS))
+    obj = draw(st.sampled_from((1, 2, 15)))
+    can_id = draw(st.sampled_from(_STD_IDS + _EXT_IDS))
+    flag = draw(st.booleans())
+    if kind == "frame":
+        return kind, can_id, can_id > 0x7FF, flag  # (an extended ID as such; remote or not)
+    if kind == "tx":
+        return kind, min(obj, 2), can_id & 0x7FF, flag
+    if kind == "cfg":
+        return kind, obj, draw(st.integers(0, 255)), flag
+    if kind == "mask":
+        return kind, draw(st.sampled_from((0x06, 0x08, 0x0C))), draw(
+            st.sampled_from((0x00, 0xF0, 0xFF))), flag
+    if kind == "valid":
+        return kind, obj, flag, False
+    return kind, obj, can_id, can_id > 0x7FF  # rx, id
+
+
+def _registers(model, actions) -> list:
+    s = Scheduler()
+    seg = CanSegment(s)
+    dev = model(s, seg)
+    host = EmulatedCanBus(seg, name="host")
+    drv = Driver(dev)
+    drv.init()
+    for off in range(0x06, 0x10):
+        drv.w(off, 0xFF)  # every ID bit counts (the driver's init leaves them don't-care)
+    s.run_until(s.now + 50 * US)
+    seen = []
+    for kind, x, y, z in actions:
+        if kind == "rx":
+            drv.rx_object(x, y & (0x1FFFFFFF if z else 0x7FF), extended=z)
+        elif kind == "tx":
+            drv.tx(x, y, b"\x11\x22", rxie=z)
+        elif kind == "id":
+            drv.set_id(x, y & (0x1FFFFFFF if z else 0x7FF), extended=z)
+        elif kind == "valid":
+            drv.w(x << 4, 0xBF if y else 0x7F)  # MsgVal set or cleared, the rest left
+        elif kind == "cfg":
+            drv.w(x << 4 | 6, y)
+        elif kind == "mask":
+            n = 2 if x == 0x06 else 4
+            for k in range(n):
+                drv.w(x + k, y if z or k < n - 1 else 0x00)
+        else:
+            cid = x & (0x1FFFFFFF if y else 0x7FF)
+            host.send(msg(cid, b"" if z else b"\x5A", ext=y, remote=z, dlc=1))
+            s.run_until(s.now + 300 * US)
+        seen.append((bytes(dev.regs), dev.interrupt_register))
+    return seen
+
+
+@fuzz_settings(150, deadline=None)
+@given(actions=st.lists(_action(), min_size=4, max_size=40))
+# each of the writes that must drop the cache, after a frame that built it
+@example(actions=[("valid", 1, True, False), ("frame", 0x100, False, False),
+                  ("id", 1, 0x100, False), ("frame", 0x100, False, False)])
+@example(actions=[("rx", 1, 0x100, False), ("frame", 0x123, False, False),
+                  ("mask", 0x06, 0x00, True), ("frame", 0x123, False, False)])
+@example(actions=[("rx", 1, 0x100, False), ("frame", 0x100, False, False),
+                  ("valid", 1, False, False), ("frame", 0x100, False, False)])
+def test_the_acceptance_cache_never_changes_what_is_received(actions):
+    # objects' control, arbitration and configuration, the masks and frames in any order: the
+    # cached filters accept exactly what filters rebuilt from the registers for each frame do
+    # (a masked reception stores the real ID, which differs only in bits the mask ignores)
+    assert _registers(I82527, actions) == _registers(_Uncached, actions)
