@@ -5,9 +5,10 @@ running agree; two identical runs give identical results (determinism).
 from __future__ import annotations
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
+from ..deep import fuzz_settings
 from .helpers import CODE, make_cpu, psw, snapshot
 
 # 2080: LD 30H,#0001H (5) ; 2084: SHL 30H,#3 (10) ; 2087: ADD 32H,30H (4) ; 208A: NOP (4) ;
@@ -158,7 +159,7 @@ def _pointer_soup_cpu(code: bytes, words: list[int], fill: int):
     return cpu
 
 
-@settings(max_examples=8, deadline=None)
+@fuzz_settings(8, deadline=None)
 @given(code=st.binary(min_size=64, max_size=128),
        words=st.lists(st.integers(CODE, CODE + 0x7F), min_size=115, max_size=115),
        fill=st.sampled_from([0xFD, 0x00, 0x5A]))
