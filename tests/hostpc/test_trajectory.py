@@ -56,6 +56,8 @@ def sample_motion_in_time(motion, dt=0.01):
     for leg in motion.legs:
         tl = time_leg(leg, LIMITS, t0)
         ts = np.arange(t0, t0 + tl.duration_s, dt)
+        # (arange may end on the leg's end by rounding: that instant is the next leg's start)
+        ts = ts[ts < t0 + tl.duration_s - 1e-12]
         for t in ts:
             out.append((t, leg.pose_at(float(tl.fraction_at(t)))))
         t0 += tl.duration_s
