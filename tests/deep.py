@@ -1,6 +1,7 @@
 """Deeper property runs on demand.  ``DEEP_FUZZ=N`` in the environment multiplies the examples
-of the emulator's fuzz and bit-exact property tests by N and draws them at random; without it
-they keep their fixed (derandomized) examples, so the default run is the same every time::
+of the emulator's fuzz and bit-exact property tests by N and draws them at random (and every
+other property test draws at random too: tests/conftest.py); without it they keep their fixed
+(derandomized) examples, so the default run is the same every time::
 
     DEEP_FUZZ=10 .venv/bin/python -m pytest -n 2 tests/conformance/test_fuzz.py \\
         tests/firmware/test_servo_law.py tests/firmware/test_can_config.py
