@@ -214,12 +214,11 @@ class MainController:
         self.on_period = on_period
         self.record_series = record_series
         self.series: list[dict] = []
-        # rows of the series still to get their "cn", and the joint targets it is of: with no
-        # on_period to see each row at once, the C.N. is computed for all of them in one
-        # vectorised call at the end of the run (about 2 us a row instead of 250; the same
+        # rows of the series still to get their "cn", each with the joint targets it is of:
+        # with no on_period to see each row at once, the C.N. is computed for all of them in
+        # one vectorised call at the end of the run (about 2 us a row instead of 250; the same
         # numbers, element by element)
-        self._cn_rows: list[dict] = []
-        self._cn_qs: list[tuple[float, ...]] = []
+        self._cn_rows: list[tuple[dict, tuple[float, ...]]] = []
         self.master = Master(bus, clock, sdo_timeout_s=loop.sdo_timeout_s,
                              sdo_retries=loop.sdo_retries)
         self.joint_eds = joint_eds if joint_eds is not None else default_eds("joint.eds")
@@ -434,8 +433,7 @@ class MainController:
         if self.on_period is None:
             row = res.row()
             row["cn"] = None  # (its column's place; _fill_cn sets it)
-            self._cn_rows.append(row)
-            self._cn_qs.append(res.arm.q_rad)
+            self._cn_rows.append((row, res.arm.q_rad))
         else:
             row = res.row(self.motion.robot, self.motion.trajectory.plan.settings.cn_measure)
         row["mode"] = MODE_NUMBERS[res.reference.mode]
@@ -487,15 +485,15 @@ class MainController:
     def _fill_cn(self) -> None:
         """Give the recorded rows their C.N. (the arm's joint targets in force, as
         :meth:`PeriodResult.row` computes it)."""
-        rows, qs = self._cn_rows, self._cn_qs
-        if not rows:
+        if not self._cn_rows:
             return
         mc = self.motion
-        cns = np.atleast_1d(xz_condition_number(mc.robot, np.array(qs, dtype=float),
+        qs = np.array([q for _row, q in self._cn_rows], dtype=float)
+        cns = np.atleast_1d(xz_condition_number(mc.robot, qs,
                                                 mc.trajectory.plan.settings.cn_measure))
-        for row, cn in zip(rows, cns.tolist(), strict=True):
+        for (row, _q), cn in zip(self._cn_rows, cns.tolist(), strict=True):
             row["cn"] = cn
-        self._cn_rows, self._cn_qs = [], []
+        self._cn_rows = []
 
     def _loop(self, max_time_s, progress) -> str:
         m, mc, r = self.master, self.motion, self.result

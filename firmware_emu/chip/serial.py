@@ -83,14 +83,12 @@ class SerialPort:
         if self._ti_event is not None:
             self._ti_event.cancel()
 
-    def _at(self, state: int, callback, *args, name: str):
+    def _at(self, state: int, callback, *args, name: str) -> None:
         events = self._events
         if len(events) > self._prune_at:  # drop those that ran (a reset cancels the rest)
             events[:] = [e for e in events if e.pending]
             self._prune_at = max(8, 2 * len(events))  # (a frame's bytes may all be pending)
-        event = self.chip.at_state(state, callback, *args, name=name)
-        events.append(event)
-        return event
+        events.append(self.chip.at_state(state, callback, *args, name=name))
 
     def connect_tx(self, listener: Callable[[int, int, int, int], None]) -> None:
         """``listener(byte, ninth_bit, start_ps, end_ps)`` for every transmitted frame, called
